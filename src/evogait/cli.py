@@ -1,0 +1,162 @@
+"""The ``evogait`` command line. Thin: parses, calls library code, prints.
+
+Bad input (unknown preset, bad mass, malformed gait file, bad option) gives one line on
+stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+import numpy as np
+
+from evogait.robot.params import PRESETS_KG, RobotParams
+
+
+class InputError(Exception):
+    """Bad user input: reported as one line on stderr with exit status 2."""
+
+
+def _robot(mass: float | None, preset_name: str | None) -> RobotParams:
+    if mass is not None and preset_name is not None:
+        raise InputError("give either --mass or --preset, not both")
+    if preset_name is not None:
+        if preset_name not in PRESETS_KG:
+            raise InputError(
+                f"unknown preset {preset_name!r}; choose one of: {', '.join(PRESETS_KG)}"
+            )
+        return RobotParams(mass_kg=PRESETS_KG[preset_name])
+    if mass is None:
+        return RobotParams(mass_kg=PRESETS_KG["vrep"])
+    if not np.isfinite(mass) or mass <= 0:
+        raise InputError(f"--mass must be a positive number of kg, got {mass}")
+    return RobotParams(mass_kg=mass)
+
+
+_mass_option = click.option("--mass", type=float, default=None, help="Total robot mass in kg.")
+_preset_option = click.option(
+    "--preset",
+    "preset_name",
+    default=None,
+    help=f"Mass preset: {', '.join(f'{k} ({v} kg)' for k, v in PRESETS_KG.items())}. "
+    "Default: vrep.",
+)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+def cli() -> None:
+    """evogait: evolve walking gaits for the Robotis Bioloid Premium in MuJoCo."""
+
+
+@cli.command()
+@_mass_option
+@_preset_option
+@click.option("--xml", is_flag=True, help="Print the compiled MJCF instead of the summary.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+def model(mass: float | None, preset_name: str | None, xml: bool, as_json: bool) -> None:
+    """Summarise the simulated robot (bodies, joints with IDs, actuators, mass, height)."""
+    from evogait.robot.build import build_model, build_xml
+    from evogait.robot.summary import format_summary, model_summary
+
+    params = _robot(mass, preset_name)
+    if xml:
+        click.echo(build_xml(params), nl=False)
+        return
+    summary = model_summary(build_model(params))
+    click.echo(json.dumps(summary, indent=2) if as_json else format_summary(summary))
+
+
+@cli.command()
+@click.option("--gait", "gait_spec", default="original", show_default=True,
+              help="Built-in gait name or gait file (JSON).")
+@_mass_option
+@_preset_option
+@click.option("--cycles", type=int, default=5, show_default=True, help="Gait cycles to play.")
+@click.option("--moving-speed", type=int, default=0, show_default=True,
+              help="AX-12 moving-speed register for every servo (0 = maximum, 1..1023).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
+def simulate(
+    gait_spec: str,
+    mass: float | None,
+    preset_name: str | None,
+    cycles: int,
+    moving_speed: int,
+    as_json: bool,
+) -> None:
+    """Play a gait on the simulated robot and print the thesis' metrics."""
+    from dataclasses import replace
+
+    from evogait.gait import GaitFileError, load_gait
+    from evogait.metrics import compute_metrics, cycle_continuity
+    from evogait.robot import pose
+    from evogait.robot.build import build_model
+    from evogait.sim.rollout import simulate as run_sim
+    from evogait.sim.scenario import Scenario
+    from evogait.units import to_rad
+
+    params = _robot(mass, preset_name)
+    if cycles < 1:
+        raise InputError(f"--cycles must be at least 1, got {cycles}")
+    if not 0 <= moving_speed <= 1023:
+        raise InputError(f"--moving-speed must be in 0..1023, got {moving_speed}")
+    params = replace(params, servo=replace(params.servo, moving_speed=moving_speed))
+    try:
+        gait = load_gait(gait_spec)
+    except GaitFileError as exc:
+        raise InputError(str(exc)) from None
+    scenario = Scenario(robot=params, num_cycles=cycles)
+    (traj,) = run_sim([gait], scenario)
+    z_fall, penalty = pose.fall_limits(build_model(params))
+    result = compute_metrics(traj, z_fall, penalty)
+    table = gait.to_matrix(256)
+    result["cycle_continuity_rad"] = cycle_continuity(
+        to_rad(table.table, gait.units, np.array(gait.motor_ids))
+    )
+    result["gait"] = gait_spec
+    result["period_s"] = float(gait.period_s)
+    if as_json:
+        click.echo(json.dumps(result, allow_nan=False))
+        return
+    click.echo(_format_metrics(result))
+
+
+def _format_metrics(r: dict) -> str:
+    fall = f"yes, at {r['time_to_fall_s']:.2f} s" if r["fell"] else "no"
+    zmp = "n/a" if r["zmp_error_m"] is None else f"{r['zmp_error_m'] * 1000:.1f} mm"
+    rows = [
+        f"gait {r['gait']} on a {r['mass_kg']:.2f} kg robot, {r['cycles']} cycles "
+        f"of {r['period_s']:.2f} s ({r['sim_time_s']:.1f} s simulated)",
+        f"  distance (eq. 2.4)        {r['distance_m']:+.3f} m",
+        f"  dx, dy                    {r['dx_m']:+.3f} m, {r['dy_m']:+.3f} m",
+        f"  straightness (eq. 4.1)    {r['straightness_m']:+.3f} m",
+        f"  fell                      {fall}",
+        f"  backwards sway ABS (4.3)  {r['abs_m']:.3f} m",
+        f"  ZMP error                 {zmp}",
+        f"  energy                    {r['energy_j']:.2f} J",
+        f"  cycle continuity          {r['cycle_continuity_rad']:.3f} rad",
+    ]
+    if r["unstable"]:
+        rows.append(f"  WARNING: {r['error']}")
+    return "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: runs the CLI and turns bad input into one stderr line + exit 2."""
+    try:
+        cli.main(args=argv, prog_name="evogait", standalone_mode=False)
+    except InputError as exc:
+        click.echo(f"evogait: error: {exc}", err=True)
+        return 2
+    except click.exceptions.Abort:
+        click.echo("evogait: aborted", err=True)
+        return 130
+    except click.exceptions.ClickException as exc:
+        click.echo(f"evogait: error: {exc.format_message()}", err=True)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,101 @@
+"""Poses on the floor: joint indexing in Robotis ID order, placing the robot, fall limits."""
+
+from __future__ import annotations
+
+import functools
+
+import mujoco
+import numpy as np
+
+from evogait import units
+from evogait.robot import constants as C
+
+
+@functools.lru_cache(maxsize=16)
+def _indices(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    qadr = np.array([model.joint(n).qposadr[0] for n in C.JOINT_NAMES])
+    vadr = np.array([model.joint(n).dofadr[0] for n in C.JOINT_NAMES])
+    return qadr, vadr
+
+
+def qpos_index(model: mujoco.MjModel) -> np.ndarray:
+    """qpos address of each servo joint in Robotis ID order (qpos follows the kinematic tree)."""
+    return _indices(model)[0]
+
+
+def qvel_index(model: mujoco.MjModel) -> np.ndarray:
+    """qvel address of each servo joint in Robotis ID order."""
+    return _indices(model)[1]
+
+
+def ready_pose_rad() -> np.ndarray:
+    """The Robotis Walk Ready pose (MTN page 31) as 18 joint angles in rad."""
+    return units.ticks_to_rad(np.array(C.READY_POSE_TICKS, dtype=float))
+
+
+def _sole_corners_z(model: mujoco.MjModel, data: mujoco.MjData) -> float:
+    lowest = np.inf
+    for name in C.FOOT_GEOMS:
+        g = model.geom(name)
+        gd = data.geom(name)
+        half = g.size
+        signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+        corners = gd.xpos + (signs * half) @ gd.xmat.reshape(3, 3).T
+        lowest = min(lowest, corners[:, 2].min())
+    return float(lowest)
+
+
+def place_on_floor(model: mujoco.MjModel, joints_rad: np.ndarray) -> np.ndarray:
+    """qpos with the given joint angles, the soles level on average and touching the floor.
+
+    The torso is tilted (pitch and roll only; heading stays +x) so that the mean of the
+    two sole normals points up, then lowered until the lowest sole corner is at z = 0.
+
+    Args:
+      model: compiled robot model.
+      joints_rad: (18,) joint angles in Robotis ID order.
+
+    Returns:
+      (nq,) qpos.
+    """
+    data = mujoco.MjData(model)
+    qpos = model.qpos0.copy()
+    qpos[qpos_index(model)] = joints_rad
+    qpos[0:3] = (0.0, 0.0, 0.5)
+    qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    normal = sum(data.body(b).xmat.reshape(3, 3)[:, 2] for b in C.FOOT_BODIES)
+    normal /= np.linalg.norm(normal)
+    axis = np.cross(normal, [0.0, 0.0, 1.0])
+    sin_a, cos_a = np.linalg.norm(axis), normal[2]
+    if sin_a > 1e-12:
+        quat = np.zeros(4)
+        mujoco.mju_axisAngle2Quat(quat, axis / sin_a, np.arctan2(sin_a, cos_a))
+        qpos[3:7] = quat
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    qpos[2] -= _sole_corners_z(model, data)
+    return qpos
+
+
+@functools.lru_cache(maxsize=16)
+def p_height_ready_m(model: mujoco.MjModel) -> float:
+    """Height of the tracked point P with the robot standing in the ready pose."""
+    data = mujoco.MjData(model)
+    data.qpos[:] = place_on_floor(model, ready_pose_rad())
+    mujoco.mj_kinematics(model, data)
+    return float(data.site(C.P_SITE).xpos[2])
+
+
+# The thesis (eq. 4.2) called its robot fallen when P dropped below 0.25 and then took
+# 0.35 off the fitness: 0.35 is the distance a falling robot gains, about P's height,
+# and 0.25 / 0.35 = 0.714 = cos(44 deg) puts the tipping point at a 44-degree lean.
+# This model keeps both ratios to its own P height.
+FALL_HEIGHT_RATIO = 0.25 / 0.35
+
+
+def fall_limits(model: mujoco.MjModel) -> tuple[float, float]:
+    """(z_fall_m, penalty_m): P height below which the robot has fallen, and the penalty."""
+    h = p_height_ready_m(model)
+    return FALL_HEIGHT_RATIO * h, h

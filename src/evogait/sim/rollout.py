@@ -1,0 +1,263 @@
+"""Simulate batches of gaits with ``mujoco.rollout`` on a reusable native thread pool.
+
+The whole batch advances in chunks of ``Scenario.chunk_s``; between chunks, candidates
+that fell (or went numerically unstable) leave the batch, the rest continue from their
+exact state. Per candidate the controls are open loop: the gait's goal angles at every
+physics step, passed through the AX-12 moving-speed limit (``servo.command_profile``).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Protocol
+
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from evogait.robot import constants as C
+from evogait.robot import pose
+from evogait.robot.build import build_model
+from evogait.sim.scenario import Scenario
+from evogait.sim.servo import command_profile
+from evogait.sim.trajectory import Trajectory
+
+_STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+class GaitLike(Protocol):
+    """What the simulator needs of a gait (``evogait.gait.Gait`` satisfies it)."""
+
+    period_s: float
+
+    def joint_targets(self, time_s: np.ndarray) -> np.ndarray: ...
+
+
+class _SensorLayout:
+    """Column slices of the named sensors in ``sensordata``."""
+
+    def __init__(self, model: mujoco.MjModel):
+        def cols(name: str) -> slice:
+            s = model.sensor(name)
+            return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
+
+        def block(suffix: str) -> np.ndarray:
+            return np.concatenate(
+                [np.arange(cols(n + suffix).start, cols(n + suffix).stop) for n in C.JOINT_NAMES]
+            )
+
+        self.p_pos = cols("p_pos")
+        self.torso_quat = cols("torso_quat")
+        self.feet = [cols("r_foot_contact"), cols("l_foot_contact")]
+        self.ground = cols("ground_contact")
+        self.soles = [cols(n) for n in C.SOLE_SITES]
+        self.qpos = block("_pos")
+        self.qvel = block("_vel")
+        self.force = block("_frc")
+
+
+def _contact(sd: np.ndarray, cols: slice) -> tuple[np.ndarray, np.ndarray]:
+    """(force (n, 3), centre of pressure (n, 3) or NaN) of a 'found force pos' netforce sensor."""
+    block = sd[:, cols]
+    found = block[:, 0] > 0
+    force = block[:, 1:4]
+    pos = np.where(found[:, None], block[:, 4:7], np.nan)
+    return force, pos
+
+
+class Simulator:
+    """Plays gaits on a scenario; keeps a compiled model and a native thread pool.
+
+    Example:
+      >>> from evogait.gait import load_gait
+      >>> with Simulator(num_threads=2) as sim:
+      ...     (traj,) = sim.run([load_gait("original")], Scenario(num_cycles=1))
+      >>> traj.p_pos.shape[1]
+      3
+    """
+
+    def __init__(self, num_threads: int | None = None):
+        """Args:
+        num_threads: native threads for the rollouts; None = one per CPU core, 0 or 1 =
+          run on the calling thread.
+        """
+        n = (os.cpu_count() or 1) if num_threads is None else num_threads
+        self.num_threads = max(int(n), 1)
+        self._pool = mj_rollout.Rollout(nthread=self.num_threads if self.num_threads > 1 else 0)
+        self._datas: dict[int, list[mujoco.MjData]] = {}
+
+    def __enter__(self) -> Simulator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
+
+    def _data_for(self, model: mujoco.MjModel) -> list[mujoco.MjData]:
+        key = id(model)
+        if key not in self._datas:
+            self._datas[key] = [mujoco.MjData(model) for _ in range(self.num_threads)]
+        return self._datas[key]
+
+    def run(self, gaits: Sequence[GaitLike], scenario: Scenario) -> list[Trajectory]:
+        """Simulate each gait for ``scenario.num_cycles`` cycles from standing in its first pose.
+
+        Args:
+          gaits: the batch; each needs ``period_s`` and ``joint_targets(time_s) -> (n, 18)``.
+          scenario: robot, servo, floor and recording settings.
+
+        Returns:
+          One Trajectory per gait, in order, sampled every ``scenario.record_dt`` from the
+          gait's start. A candidate that fell ends a little after its fall when
+          ``scenario.stop_on_fall``; one that went numerically unstable is flagged and
+          truncated at its last finite sample.
+        """
+        if self._pool is None:
+            raise RuntimeError("simulator is closed")
+        model = build_model(scenario.robot)
+        return _simulate(model, self._pool, self._data_for(model), list(gaits), scenario)
+
+
+def simulate(
+    gaits: Sequence[GaitLike], scenario: Scenario | None = None, num_threads: int | None = None
+) -> list[Trajectory]:
+    """One-off convenience wrapper around ``Simulator.run``."""
+    with Simulator(num_threads) as sim:
+        return sim.run(gaits, scenario or Scenario())
+
+
+def initial_states(model: mujoco.MjModel, gaits: Sequence[GaitLike]) -> np.ndarray:
+    """(nbatch, nstate) full-physics states: each gait's first pose standing on the floor."""
+    data = mujoco.MjData(model)
+    out = np.empty((len(gaits), mujoco.mj_stateSize(model, _STATE_SPEC)))
+    for i, gait in enumerate(gaits):
+        mujoco.mj_resetData(model, data)
+        data.qpos[:] = pose.place_on_floor(model, gait.joint_targets(np.zeros(1))[0])
+        mujoco.mj_getState(model, data, out[i], _STATE_SPEC)
+    return out
+
+
+def _simulate(
+    model: mujoco.MjModel,
+    pool: mj_rollout.Rollout,
+    datas: list[mujoco.MjData],
+    gaits: list[GaitLike],
+    sc: Scenario,
+) -> list[Trajectory]:
+    nb = len(gaits)
+    if nb == 0:
+        return []
+    dt = model.opt.timestep
+    settle_steps = int(round(sc.settle_s / dt))
+    every = int(round(sc.record_dt / dt))
+    periods = np.array([float(g.period_s) for g in gaits])
+    gait_steps = np.round(sc.num_cycles * periods / dt).astype(int)
+    # Step j applies the controls of time j*dt and its sensors describe that instant;
+    # gait time is (j - settle_steps) * dt. One extra step records the end of the last cycle.
+    total_steps = settle_steps + gait_steps + 1
+    chunk = int(round(sc.chunk_s / dt))
+    z_fall, _ = pose.fall_limits(model)
+    speed = sc.robot.servo.speed_limit_rad_s
+    layout = _SensorLayout(model)
+
+    state = initial_states(model, gaits)
+    qidx = pose.qpos_index(model)
+    command = state[:, 1 + qidx].copy()  # speed-limited command starts at the initial pose
+    records: list[list[np.ndarray]] = [[] for _ in range(nb)]
+    targets: list[list[np.ndarray]] = [[] for _ in range(nb)]
+    active = np.ones(nb, dtype=bool)
+    unstable = np.zeros(nb, dtype=bool)
+    errors: list[str | None] = [None] * nb
+    j0 = 0
+    while active.any():
+        ids = np.flatnonzero(active)
+        n = int(min(chunk, (total_steps[ids] - j0).max()))
+        steps = j0 + np.arange(n)
+        goal = np.empty((len(ids), n, model.nu))
+        for row, i in enumerate(ids):
+            t_gait = (np.minimum(steps, total_steps[i] - 1) - settle_steps) * dt
+            goal[row] = gaits[i].joint_targets(np.maximum(t_gait, 0.0))
+        ctrl, command[ids] = command_profile(goal, command[ids], speed, dt)
+        out_state, sensordata = pool.rollout(
+            model, datas, state[ids], ctrl, nstep=n, control_spec=mujoco.mjtState.mjSTATE_CTRL.value
+        )
+        for row, i in enumerate(ids):
+            ok_rows = _finite_prefix(out_state[row], sensordata[row], j0, dt)
+            keep = steps < total_steps[i]
+            rec = keep & (steps >= settle_steps) & ((steps - settle_steps) % every == 0)
+            rec[ok_rows:] = False
+            records[i].append(sensordata[row][rec])
+            targets[i].append(goal[row][rec])
+            if ok_rows < n:
+                unstable[i], errors[i], active[i] = True, "unstable physics", False
+                continue
+            state[i] = out_state[row, -1]
+            done = j0 + n >= total_steps[i]
+            if sc.stop_on_fall and rec.any():
+                z = sensordata[row][rec][:, layout.p_pos][:, 2]
+                done = done or bool((z < z_fall).any())
+            if done:
+                active[i] = False
+        j0 += n
+    return [
+        _trajectory(
+            np.concatenate(records[i]), np.concatenate(targets[i]), layout, sc, gaits[i], model,
+            bool(unstable[i]), errors[i], every * dt,
+        )
+        for i in range(nb)
+    ]
+
+
+def _finite_prefix(states: np.ndarray, sensordata: np.ndarray, j0: int, dt: float) -> int:
+    """Number of leading steps whose state is finite and whose time advanced.
+
+    ``mujoco.rollout`` repeats the last state once a rollout diverges (MuJoCo resets a
+    simulation whose accelerations blow up), so non-increasing time marks instability.
+    """
+    expected = (j0 + 1 + np.arange(states.shape[0])) * dt
+    good = np.isfinite(states).all(axis=1) & np.isfinite(sensordata).all(axis=1)
+    good &= np.abs(states[:, 0] - expected) < 0.5 * dt
+    bad = np.flatnonzero(~good)
+    return int(bad[0]) if bad.size else states.shape[0]
+
+
+def _trajectory(
+    sd: np.ndarray,
+    target: np.ndarray,
+    layout: _SensorLayout,
+    sc: Scenario,
+    gait: GaitLike,
+    model: mujoco.MjModel,
+    unstable: bool,
+    error: str | None,
+    record_dt: float,
+) -> Trajectory:
+    qvel = sd[:, layout.qvel]
+    # The servo's output torque includes its back-EMF term (modelled as joint damping).
+    torque = sd[:, layout.force] - sc.robot.servo.damping_nms_per_rad * qvel
+    feet = [_contact(sd, cols) for cols in layout.feet]
+    ground_force, zmp = _contact(sd, layout.ground)
+    del ground_force
+    return Trajectory(
+        time_s=np.arange(sd.shape[0]) * record_dt,
+        p_pos=sd[:, layout.p_pos],
+        torso_quat=sd[:, layout.torso_quat],
+        qpos=sd[:, layout.qpos],
+        qvel=qvel,
+        torque=torque,
+        target=target,
+        foot_force=np.stack([f for f, _ in feet], axis=1),
+        cop=np.stack([c for _, c in feet], axis=1),
+        zmp=zmp,
+        sole_pos=np.stack([sd[:, s] for s in layout.soles], axis=1),
+        period_s=float(gait.period_s),
+        num_cycles=sc.num_cycles,
+        mass_kg=float(sc.robot.mass_kg),
+        unstable=unstable,
+        error=error,
+    )

@@ -1,0 +1,39 @@
+"""Scenario: the robot, its servo settings and floor, and how long and how finely to simulate."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from evogait.robot.params import RobotParams
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What a simulated gait is played on, and how the run is recorded."""
+
+    robot: RobotParams = field(default_factory=RobotParams)
+    """Robot model: mass, servo model (incl. moving speed), floor friction, physics dt."""
+    num_cycles: int = 5
+    """Gait cycles to play (thesis 5.1: five)."""
+    settle_s: float = 1.0
+    """Time the robot holds the gait's first pose before the gait starts (not recorded)."""
+    record_dt: float = 0.02
+    """Sample interval of the returned trajectory in s (a multiple of the physics dt)."""
+    chunk_s: float = 1.0
+    """Length of one rollout call; a candidate that has fallen stops after its chunk."""
+    stop_on_fall: bool = True
+    """Stop simulating a candidate once it has fallen (its metrics do not change)."""
+
+    def __post_init__(self) -> None:
+        dt = self.robot.sim_dt
+        if self.num_cycles < 1:
+            raise ValueError(f"num_cycles must be >= 1, got {self.num_cycles}")
+        if not dt > 0:
+            raise ValueError(f"sim_dt must be > 0, got {dt}")
+        for name in ("settle_s", "record_dt", "chunk_s"):
+            value = getattr(self, name)
+            if not value >= dt:
+                raise ValueError(f"{name} must be at least the physics step {dt} s, got {value}")
+        ratio = self.record_dt / dt
+        if abs(ratio - round(ratio)) > 1e-6:
+            raise ValueError(f"record_dt {self.record_dt} is not a multiple of sim_dt {dt}")
