@@ -112,7 +112,7 @@ def simulate(
     result = compute_metrics(traj, z_fall, penalty)
     table = gait.to_matrix(256)
     result["cycle_continuity_rad"] = cycle_continuity(
-        to_rad(table.table, gait.units, np.array(gait.motor_ids))
+        to_rad(table.table.T, gait.units, np.array(gait.motor_ids)).T
     )
     result["gait"] = gait_spec
     result["period_s"] = float(gait.period_s)

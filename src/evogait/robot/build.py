@@ -36,7 +36,7 @@ _SOLE_RGBA = "0.25 0.45 0.85 1"
 
 
 def _v(*x: float) -> str:
-    return " ".join(f"{float(a):.6g}" for a in x)
+    return " ".join(f"{float(a):.10g}" for a in x)
 
 
 def _box_inertia(mass: float, size: tuple[float, float, float]) -> str:
@@ -46,7 +46,7 @@ def _box_inertia(mass: float, size: tuple[float, float, float]) -> str:
 
 
 def _inertial(mass: float, pos: tuple[float, float, float], size: tuple[float, float, float]) -> str:
-    return f'<inertial pos="{_v(*pos)}" mass="{mass:.6g}" diaginertia="{_box_inertia(mass, size)}"/>'
+    return f'<inertial pos="{_v(*pos)}" mass="{mass:.10g}" diaginertia="{_box_inertia(mass, size)}"/>'
 
 
 def _box(name: str, pos, size, rgba: str, group: tuple[int, int], extra: str = "") -> str:
@@ -60,7 +60,7 @@ def _box(name: str, pos, size, rgba: str, group: tuple[int, int], extra: str = "
 def _joint(servo_id: int) -> str:
     name = C.JOINT_NAMES[servo_id - 1]
     lo, hi = units.servo_range_rad(np.array([servo_id]))
-    return f'<joint name="{name}" axis="{_v(*C.JOINT_AXES[servo_id])}" range="{lo[0]:.6g} {hi[0]:.6g}"/>'
+    return f'<joint name="{name}" axis="{_v(*C.JOINT_AXES[servo_id])}" range="{lo[0]:.10g} {hi[0]:.10g}"/>'
 
 
 def create_torso(p: RobotParams) -> str:
@@ -116,7 +116,7 @@ def create_leg(p: RobotParams, side: str) -> str:
     sole_z = -0.0277  # sole box centre below the ankle axes (fact sheet: 27.7 mm)
     fx = p.foot_x_offset_m
     sole_size = (0.101, 0.061, 0.009)
-    friction = f' friction="{p.floor_friction:.6g} 0.005 0.0001"'
+    friction = f' friction="{p.floor_friction:.10g} 0.005 0.0001"'
     return f"""
 <body name="{side}_hip_yaw" pos="{_v(0, s * 0.0385, -0.0655)}">
   {_joint(ids[0])}
@@ -157,9 +157,9 @@ def create_actuators(p: RobotParams) -> str:
     for sid, name in zip(C.SERVO_IDS, C.JOINT_NAMES, strict=True):
         lo, hi = units.servo_range_rad(np.array([sid]))
         rows.append(
-            f'<position name="{name}" joint="{name}" kp="{sv.kp_nm_per_rad:.6g}" '
-            f'ctrlrange="{lo[0]:.6g} {hi[0]:.6g}" forcerange="{-sv.stall_torque_nm:.6g} '
-            f'{sv.stall_torque_nm:.6g}"/>'
+            f'<position name="{name}" joint="{name}" kp="{sv.kp_nm_per_rad:.10g}" '
+            f'ctrlrange="{lo[0]:.10g} {hi[0]:.10g}" forcerange="{-sv.stall_torque_nm:.10g} '
+            f'{sv.stall_torque_nm:.10g}"/>'
         )
     return "\n".join(rows)
 
@@ -198,11 +198,11 @@ def build_xml(params: RobotParams | None = None) -> str:
     sv = p.servo
     return f"""<mujoco model="bioloid_type_a">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="{p.sim_dt:.6g}" integrator="implicitfast" solver="Newton" iterations="50"/>
+  <option timestep="{p.sim_dt:.10g}" integrator="implicitfast" solver="Newton" iterations="50"/>
   <default>
-    <joint damping="{sv.damping_nms_per_rad:.6g}" armature="{sv.armature_kgm2:.6g}"
-      frictionloss="{sv.frictionloss_nm:.6g}"/>
-    <geom condim="3" friction="{p.floor_friction:.6g} 0.005 0.0001" solref="0.004 1"/>
+    <joint damping="{sv.damping_nms_per_rad:.10g}" armature="{sv.armature_kgm2:.10g}"
+      frictionloss="{sv.frictionloss_nm:.10g}"/>
+    <geom condim="3" friction="{p.floor_friction:.10g} 0.005 0.0001" solref="0.004 1"/>
   </default>
   <visual>
     <global offwidth="1280" offheight="720"/>
