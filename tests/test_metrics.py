@@ -72,9 +72,7 @@ def test_straight_walk_constant_speed():
     dx, dy = metrics.displacement(traj, Z_FALL)
     assert dx == pytest.approx(0.05)
     assert dy == pytest.approx(-0.02)
-    assert metrics.euclidean_distance(traj, Z_FALL) == pytest.approx(
-        math.sqrt(0.05**2 + 0.02**2)
-    )
+    assert metrics.euclidean_distance(traj, Z_FALL) == pytest.approx(math.sqrt(0.05**2 + 0.02**2))
     assert metrics.straightness(traj, Z_FALL) == pytest.approx(0.03)
     assert not metrics.fell(traj, Z_FALL)
     assert metrics.fall_index(traj, Z_FALL) is None
@@ -124,9 +122,7 @@ def _falling_traj() -> Trajectory:
     sole = np.zeros((n, 2, 3))
     zmp = np.zeros((n, 3))
     zmp[:, 0] = [0.01, 0.01, 0.01, 0.01, 1.0, 1.0, 1.0]  # huge error after the fall
-    return make_traj(
-        p, torque=torque, qvel=qvel, foot_force=force, sole_pos=sole, zmp=zmp
-    )
+    return make_traj(p, torque=torque, qvel=qvel, foot_force=force, sole_pos=sole, zmp=zmp)
 
 
 def test_fall_index_and_time():

@@ -69,13 +69,23 @@ def model(mass: float | None, preset_name: str | None, xml: bool, as_json: bool)
 
 
 @cli.command()
-@click.option("--gait", "gait_spec", default="original", show_default=True,
-              help="Built-in gait name or gait file (JSON).")
+@click.option(
+    "--gait",
+    "gait_spec",
+    default="original",
+    show_default=True,
+    help="Built-in gait name or gait file (JSON).",
+)
 @_mass_option
 @_preset_option
 @click.option("--cycles", type=int, default=5, show_default=True, help="Gait cycles to play.")
-@click.option("--moving-speed", type=int, default=0, show_default=True,
-              help="AX-12 moving-speed register for every servo (0 = maximum, 1..1023).")
+@click.option(
+    "--moving-speed",
+    type=int,
+    default=0,
+    show_default=True,
+    help="AX-12 moving-speed register for every servo (0 = maximum, 1..1023).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 def simulate(
     gait_spec: str,

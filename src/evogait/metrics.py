@@ -203,9 +203,7 @@ def _zmp_squared_errors(
     return np.sum((zmp_xy[use] - desired) ** 2, axis=1)
 
 
-def zmp_error(
-    traj: Trajectory, z_fall_m: float, contact_threshold_n: float | None = None
-) -> float:
+def zmp_error(traj: Trajectory, z_fall_m: float, contact_threshold_n: float | None = None) -> float:
     """RMS horizontal distance between the ZMP and the centre of the support region.
 
     The desired ZMP of thesis eq. 2.5 is taken as the mean of the sole centres
@@ -290,9 +288,7 @@ def cycle_continuity(values_rad: np.ndarray) -> float:
     """
     v = np.asarray(values_rad, dtype=float)
     if v.ndim != 2 or v.shape[0] == 0 or v.shape[1] == 0:
-        raise ValueError(
-            f"values_rad must be (num_motors, num_timestamps), got shape {v.shape}"
-        )
+        raise ValueError(f"values_rad must be (num_motors, num_timestamps), got shape {v.shape}")
     return float(np.mean(np.abs(v[:, -1] - v[:, 0])))
 
 
@@ -302,9 +298,7 @@ def _json_float(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def compute_metrics(
-    traj: Trajectory, z_fall_m: float, penalty_m: float
-) -> dict[str, Any]:
+def compute_metrics(traj: Trajectory, z_fall_m: float, penalty_m: float) -> dict[str, Any]:
     """All scalar metrics of one rollout, as a JSON-serialisable dict.
 
     Args:

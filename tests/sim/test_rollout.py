@@ -18,7 +18,17 @@ from evogait.sim.servo import command_profile
 
 
 def _fields(t):
-    return [t.time_s, t.p_pos, t.torso_quat, t.qpos, t.qvel, t.torque, t.target, t.foot_force, t.zmp]
+    return [
+        t.time_s,
+        t.p_pos,
+        t.torso_quat,
+        t.qpos,
+        t.qvel,
+        t.torque,
+        t.target,
+        t.foot_force,
+        t.zmp,
+    ]
 
 
 def _short(mass=0.58, **kw):
@@ -37,7 +47,9 @@ def test_command_profile_hand_computed():
 def test_moving_speed_units():
     assert ServoParams(moving_speed=0).speed_limit_rad_s == float("inf")
     # 0.111 rpm per unit: 300 units = 33.3 rpm = 3.487 rad/s
-    assert ServoParams(moving_speed=300).speed_limit_rad_s == pytest.approx(300 * 0.111 * 2 * np.pi / 60)
+    assert ServoParams(moving_speed=300).speed_limit_rad_s == pytest.approx(
+        300 * 0.111 * 2 * np.pi / 60
+    )
 
 
 def test_trajectory_shapes_and_sampling():
@@ -96,7 +108,9 @@ def test_speed_limit_slows_the_joints():
     (t,) = simulate([gait], Scenario(robot=slow, num_cycles=1, settle_s=0.2), num_threads=1)
     limit = slow.servo.speed_limit_rad_s
     assert np.abs(t.qvel[:, 0]).max() < 1.3 * limit
-    (fast,) = simulate([gait], Scenario(robot=RobotParams(mass_kg=0.58), num_cycles=1), num_threads=1)
+    (fast,) = simulate(
+        [gait], Scenario(robot=RobotParams(mass_kg=0.58), num_cycles=1), num_threads=1
+    )
     assert np.abs(fast.qvel[:, 0]).max() > 3 * limit
 
 

@@ -45,8 +45,12 @@ def _box_inertia(mass: float, size: tuple[float, float, float]) -> str:
     return _v(mass * (y * y + z * z) / 12, mass * (x * x + z * z) / 12, mass * (x * x + y * y) / 12)
 
 
-def _inertial(mass: float, pos: tuple[float, float, float], size: tuple[float, float, float]) -> str:
-    return f'<inertial pos="{_v(*pos)}" mass="{mass:.10g}" diaginertia="{_box_inertia(mass, size)}"/>'
+def _inertial(
+    mass: float, pos: tuple[float, float, float], size: tuple[float, float, float]
+) -> str:
+    return (
+        f'<inertial pos="{_v(*pos)}" mass="{mass:.10g}" diaginertia="{_box_inertia(mass, size)}"/>'
+    )
 
 
 def _box(name: str, pos, size, rgba: str, group: tuple[int, int], extra: str = "") -> str:
@@ -60,7 +64,8 @@ def _box(name: str, pos, size, rgba: str, group: tuple[int, int], extra: str = "
 def _joint(servo_id: int) -> str:
     name = C.JOINT_NAMES[servo_id - 1]
     lo, hi = units.servo_range_rad(np.array([servo_id]))
-    return f'<joint name="{name}" axis="{_v(*C.JOINT_AXES[servo_id])}" range="{lo[0]:.10g} {hi[0]:.10g}"/>'
+    axis = _v(*C.JOINT_AXES[servo_id])
+    return f'<joint name="{name}" axis="{axis}" range="{lo[0]:.10g} {hi[0]:.10g}"/>'
 
 
 def create_torso(p: RobotParams) -> str:
@@ -116,6 +121,7 @@ def create_leg(p: RobotParams, side: str) -> str:
     sole_z = -0.0277  # sole box centre below the ankle axes (fact sheet: 27.7 mm)
     fx = p.foot_x_offset_m
     sole_size = (0.101, 0.061, 0.009)
+    sole_bottom = sole_z - sole_size[2] / 2
     friction = f' friction="{p.floor_friction:.10g} 0.005 0.0001"'
     return f"""
 <body name="{side}_hip_yaw" pos="{_v(0, s * 0.0385, -0.0655)}">
@@ -141,7 +147,7 @@ def create_leg(p: RobotParams, side: str) -> str:
           <body name="{side}_foot" pos="0 0 0">
             {_inertial(m["foot"], (fx, 0, sole_z + 0.004), (0.101, 0.061, 0.015))}
             {_box(f"{side}_sole", (fx, 0, sole_z), sole_size, _SOLE_RGBA, grp, friction)}
-            <site name="{side}_sole_centre" pos="{_v(fx, 0, sole_z - sole_size[2] / 2)}" size="0.005"/>
+            <site name="{side}_sole_centre" pos="{_v(fx, 0, sole_bottom)}" size="0.005"/>
           </body>
         </body>
       </body>

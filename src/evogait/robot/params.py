@@ -32,8 +32,8 @@ PHYSICAL_MASS_KG = 1.7  # the brief's ~1.7 kg; the fact sheet's component sum gi
 # The torso takes the rest: 4 servos (1, 2, 7, 8), CM-530, battery, frames, head.
 # 1.7 - 2 * 0.40505 - 2 * 0.15225 = 0.5854 kg, i.e. 313 g beyond servos and CM-530,
 # inside the fact sheet's 250-300 g (+ cables) estimate [E].
-TORSO_MASS_KG = PHYSICAL_MASS_KG - 2 * sum(LEG_LINK_MASSES.values()) - 2 * sum(
-    ARM_LINK_MASSES.values()
+TORSO_MASS_KG = (
+    PHYSICAL_MASS_KG - 2 * sum(LEG_LINK_MASSES.values()) - 2 * sum(ARM_LINK_MASSES.values())
 )
 
 PRESETS_KG = {

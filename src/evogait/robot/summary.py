@@ -55,7 +55,8 @@ def format_summary(s: dict) -> str:
     lines = [
         "Robotis Bioloid Premium, Type A (MuJoCo model)",
         f"  total mass          {s['total_mass_kg']:.3f} kg",
-        f"  standing height     {s['standing_height_m'] * 1000:.0f} mm (legs straight, top of head)",
+        f"  standing height     {s['standing_height_m'] * 1000:.0f} mm"
+        " (legs straight, top of head)",
         f"  P height, ready     {s['p_height_ready_m'] * 1000:.0f} mm"
         f"  (fall below {s['fall_height_m'] * 1000:.0f} mm, penalty {s['fall_penalty_m']:.3f} m)",
         f"  physics step        {s['sim_dt_s'] * 1000:g} ms",

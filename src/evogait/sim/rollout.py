@@ -206,8 +206,15 @@ def _simulate(
         j0 += n
     return [
         _trajectory(
-            np.concatenate(records[i]), np.concatenate(targets[i]), layout, sc, gaits[i], model,
-            bool(unstable[i]), errors[i], every * dt,
+            np.concatenate(records[i]),
+            np.concatenate(targets[i]),
+            layout,
+            sc,
+            gaits[i],
+            model,
+            bool(unstable[i]),
+            errors[i],
+            every * dt,
         )
         for i in range(nb)
     ]

@@ -1,0 +1,75 @@
+"""Gait representations (thesis section 3.4), their registry, built-ins and gait files.
+
+``GAITS`` maps each representation's ``name`` to its class; ``BUILTIN_GAITS`` maps
+built-in gait names to factories; ``load_gait`` resolves either a built-in name or a
+gait-file path.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+from evogait.gait.base import Gait
+from evogait.gait.file import (
+    GaitFileError,
+    gait_from_dict,
+    gait_to_dict,
+    load_gait_file,
+    save_gait,
+    servo_range_problem,
+)
+from evogait.gait.fourier import FourierGait
+from evogait.gait.matrix import MatrixGait
+from evogait.gait.original import ORIGINAL_SECONDS_PER_PHASE, original_gait
+from evogait.gait.polynomial import PolynomialGait
+from evogait.gait.sinusoid import SinusoidGait
+
+GAITS: dict[str, type[Gait]] = {
+    "matrix": MatrixGait,
+    "polynomial": PolynomialGait,
+    "sinusoid": SinusoidGait,
+    "fourier": FourierGait,
+}
+
+BUILTIN_GAITS: dict[str, Callable[[], Gait]] = {"original": original_gait}
+
+
+def load_gait(spec: str | os.PathLike[str]) -> Gait:
+    """A built-in gait by name, or the gait stored in a gait file.
+
+    Args:
+      spec: a key of BUILTIN_GAITS (e.g. "original") or a path to a gait file.
+
+    Returns:
+      The gait. Raises GaitFileError if spec is neither a built-in nor a valid file.
+    """
+    if isinstance(spec, str) and spec in BUILTIN_GAITS:
+        return BUILTIN_GAITS[spec]()
+    path = Path(spec)
+    if not path.exists():
+        raise GaitFileError(
+            f"{spec}: no such gait file, and not a built-in gait ({', '.join(BUILTIN_GAITS)})"
+        )
+    return load_gait_file(path)
+
+
+__all__ = [
+    "BUILTIN_GAITS",
+    "GAITS",
+    "ORIGINAL_SECONDS_PER_PHASE",
+    "FourierGait",
+    "Gait",
+    "GaitFileError",
+    "MatrixGait",
+    "PolynomialGait",
+    "SinusoidGait",
+    "gait_from_dict",
+    "gait_to_dict",
+    "load_gait",
+    "load_gait_file",
+    "original_gait",
+    "save_gait",
+    "servo_range_problem",
+]

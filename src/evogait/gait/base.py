@@ -1,0 +1,379 @@
+"""Gait: the base of every representation, a periodic map from phase to servo targets.
+
+A gait drives ``motor_ids`` (usually the leg servos 9-18, ``GAIT_IDS``) through one
+cycle as the normalised phase s runs over [0, 1); every other servo is held at a fixed
+value (``hold``) or, if not held, at the Robotis walk-ready pose. Each representation
+(matrix, polynomial, sinusoid, Fourier; thesis section 3.4) can be sampled to a motors x
+timestamps matrix (thesis eq. 3.3) and fitted from one by least squares, so every gait
+converts to every other form.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import operator
+from abc import ABC, abstractmethod
+from collections.abc import Mapping, Sequence, Sized
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, ClassVar, Self
+
+import numpy as np
+
+from evogait.robot.constants import GAIT_IDS, NUM_JOINTS, READY_POSE_TICKS, SERVO_IDS
+from evogait.units import UNITS, ticks_to_rad, to_rad
+
+if TYPE_CHECKING:
+    from evogait.gait.matrix import MatrixGait
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Gait(ABC):
+    """Periodic joint-target generator, immutable (arrays are stored read-only).
+
+    Subclasses add their parameters as dataclass fields, set the registry key ``name``
+    and ``param_keys``, and implement ``_values``, ``_fields_from_params``,
+    ``to_params`` and ``from_matrix``. Equal gaits compare equal and hash alike.
+
+    Example:
+      >>> import numpy as np
+      >>> from evogait.gait import FourierGait, MatrixGait, SinusoidGait
+      >>> gait = SinusoidGait(
+      ...     a=[20.0, 10.0], b=[1, 2], c=[0.0, 0.5], d=[512.0, 500.0],
+      ...     motor_ids=(13, 14), units="ax12", period_s=2.0, hold={1: 333.5},
+      ... )
+      >>> gait.values([0.25]).round(3).tolist()  # (num_motors, num_phases), ticks
+      [[532.0], [495.206]]
+      >>> matrix = gait.to_matrix(16)  # thesis eq. 3.3: motors x timestamps
+      >>> matrix.table.shape
+      (2, 16)
+      >>> fourier = FourierGait.from_matrix(matrix, num_harmonics=3)
+      >>> bool(np.allclose(fourier.values([0.3]), gait.values([0.3])))
+      True
+      >>> gait.joint_targets(np.array([0.0, 0.5])).shape  # (num_times, 18), rad
+      (2, 18)
+      >>> gait.with_period(1.0).period_s
+      1.0
+    """
+
+    # Registry key of the representation ("matrix", "polynomial", ...).
+    name: ClassVar[str] = ""
+    # Keys of the representation's ``to_params`` dict, all required by from_params.
+    param_keys: ClassVar[tuple[str, ...]] = ()
+
+    motor_ids: tuple[int, ...] = GAIT_IDS
+    """Robotis IDs driven by the gait, unique, each in 1..18; row order of values."""
+    units: str = "ax12"
+    """Units of the representation's values and of ``hold``: "ax12", "rad" or "deg"."""
+    period_s: float = 1.0
+    """Duration of one gait cycle in seconds (> 0)."""
+    hold: Mapping[int, float] = field(default_factory=dict)
+    """Fixed value (in ``units``) per non-driven ID; others sit at the ready pose."""
+
+    def __post_init__(self) -> None:
+        ids = tuple(_as_id(i, "motor_ids") for i in self.motor_ids)
+        if not ids:
+            raise ValueError("motor_ids is empty; a gait must drive at least one motor")
+        if len(set(ids)) != len(ids):
+            dupes = sorted({i for i in ids if ids.count(i) > 1})
+            raise ValueError(f"motor_ids are not unique (repeated: {dupes})")
+        if self.units not in UNITS:
+            raise ValueError(f"unknown units {self.units!r}; expected one of {', '.join(UNITS)}")
+        period_s = _as_number(self.period_s, "period_s")
+        if not period_s > 0:
+            raise ValueError(f"period_s must be positive, got {period_s}")
+        hold: dict[int, float] = {}
+        for key, value in dict(self.hold).items():
+            motor_id = _as_id(key, "hold")
+            if motor_id in ids:
+                raise ValueError(
+                    f"hold ID {motor_id} is also in motor_ids; a motor is either driven or held"
+                )
+            hold[motor_id] = _as_number(value, f"hold[{motor_id}]")
+        object.__setattr__(self, "motor_ids", ids)
+        object.__setattr__(self, "period_s", period_s)
+        object.__setattr__(self, "hold", MappingProxyType(dict(sorted(hold.items()))))
+
+    # ------------------------------------------------------------------ evaluation
+    @property
+    def num_motors(self) -> int:
+        """Number of driven motors (rows of ``values``)."""
+        return len(self.motor_ids)
+
+    def values(self, phase: Sequence[float] | np.ndarray | float) -> np.ndarray:
+        """Targets of the driven motors at the given cycle phases.
+
+        Args:
+          phase: (num_phases,) normalised cycle phase; wrapped mod 1 into [0, 1).
+
+        Returns:
+          (num_motors, num_phases) values in ``self.units``, rows in motor_ids order.
+        """
+        s = np.atleast_1d(np.asarray(phase, dtype=float))
+        if s.ndim != 1:
+            raise ValueError(f"phase must be 1-D, got shape {s.shape}")
+        s = np.mod(s, 1.0)
+        s[s >= 1.0] = 0.0  # np.mod(-1e-20, 1) rounds to 1.0
+        return self._values(s)
+
+    @abstractmethod
+    def _values(self, s: np.ndarray) -> np.ndarray:
+        """values() for phases already wrapped into [0, 1); (num_motors, len(s))."""
+
+    def to_matrix(self, num_timestamps: int) -> MatrixGait:
+        """Sample the gait at phases j / num_timestamps, j = 0..num_timestamps-1.
+
+        Args:
+          num_timestamps: number of columns T (>= 1).
+
+        Returns:
+          MatrixGait with table (num_motors, T), same ids, units, period and hold.
+        """
+        from evogait.gait.matrix import MatrixGait
+
+        num_timestamps = _as_count(num_timestamps, "num_timestamps")
+        table = self.values(np.arange(num_timestamps) / num_timestamps)
+        return MatrixGait(table=table, **self._common())
+
+    @classmethod
+    @abstractmethod
+    def from_matrix(cls, matrix: MatrixGait) -> Self:
+        """Least-squares fit of this representation to a sampled gait.
+
+        Subclasses add keyword-only fit options (see each representation).
+
+        Args:
+          matrix: samples, table (num_motors, T) at phases j / T.
+
+        Returns:
+          A gait of this class with the matrix's ids, units, period and hold.
+        """
+
+    @classmethod
+    def from_gait(cls, gait: Gait, num_timestamps: int = 256, **options: Any) -> Self:
+        """Convert any gait to this representation via a sampled matrix.
+
+        Args:
+          gait: source gait.
+          num_timestamps: samples per cycle used for the fit.
+          **options: fit options of ``cls.from_matrix``.
+
+        Returns:
+          A gait of this class approximating ``gait``.
+        """
+        return cls.from_matrix(gait.to_matrix(num_timestamps), **options)
+
+    def joint_targets(self, time_s: Sequence[float] | np.ndarray | float) -> np.ndarray:
+        """Joint targets of all 18 servos at the given times.
+
+        Driven motors follow ``values`` at phase (t / period_s) mod 1; held IDs take
+        their ``hold`` value and all others the Robotis walk-ready pose.
+
+        Args:
+          time_s: (num_times,) times in s since the start of the gait.
+
+        Returns:
+          (num_times, 18) joint angles in rad, columns in Robotis ID order (ID 1 first).
+        """
+        t = np.atleast_1d(np.asarray(time_s, dtype=float))
+        if t.ndim != 1:
+            raise ValueError(f"time_s must be 1-D, got shape {t.shape}")
+        targets = np.tile(self.static_targets(), (len(t), 1))
+        ids = np.asarray(self.motor_ids)
+        driven = self.values(t / self.period_s).T  # (num_times, num_motors)
+        targets[:, ids - 1] = to_rad(driven, self.units, ids)
+        return targets
+
+    def static_targets(self) -> np.ndarray:
+        """Targets of the non-driven servos: hold values, else the walk-ready pose.
+
+        Returns:
+          (18,) joint angles in rad in ID order; driven IDs hold their ready pose.
+        """
+        targets = ticks_to_rad(np.asarray(READY_POSE_TICKS, dtype=float))
+        if self.hold:
+            held = np.asarray(list(self.hold), dtype=int)
+            values = np.asarray(list(self.hold.values()), dtype=float)
+            targets[held - 1] = to_rad(values, self.units, held)
+        return targets
+
+    # --------------------------------------------------------------- parameters
+    @abstractmethod
+    def to_params(self) -> dict[str, Any]:
+        """Representation parameters as a JSON-ready dict (lists of floats).
+
+        Returns:
+          dict with exactly the keys ``param_keys``; from_params inverts it exactly.
+        """
+
+    @classmethod
+    @abstractmethod
+    def _fields_from_params(cls, params: Mapping[str, Any]) -> dict[str, Any]:
+        """Dataclass fields of the representation from a validated-keys params dict."""
+
+    @classmethod
+    def from_params(
+        cls,
+        params: Mapping[str, Any],
+        motor_ids: Sequence[int] = GAIT_IDS,
+        units: str = "ax12",
+        period_s: float = 1.0,
+        hold: Mapping[int, float] | None = None,
+    ) -> Self:
+        """Build a gait from ``to_params`` output plus the common fields.
+
+        Args:
+          params: representation parameters, exactly the keys ``param_keys``.
+          motor_ids: driven Robotis IDs, one parameter row each.
+          units: "ax12", "rad" or "deg".
+          period_s: seconds per cycle.
+          hold: fixed value per non-driven ID, in ``units``.
+
+        Returns:
+          The gait. Raises ValueError naming the offending key on bad input.
+        """
+        if not isinstance(params, Mapping):
+            raise ValueError(f"params must be an object, got {type(params).__name__}")
+        missing = [k for k in cls.param_keys if k not in params]
+        extra = sorted(str(k) for k in params if k not in cls.param_keys)
+        if missing:
+            raise ValueError(f"params is missing key(s) {missing} for {cls.name}")
+        if extra:
+            raise ValueError(f"params has unknown key(s) {extra} for {cls.name}")
+        return cls(
+            **cls._fields_from_params(params),
+            motor_ids=tuple(motor_ids),
+            units=units,
+            period_s=period_s,
+            hold=dict(hold or {}),
+        )
+
+    def with_period(self, period_s: float) -> Self:
+        """Copy of the gait with another cycle duration in seconds."""
+        return dataclasses.replace(self, period_s=period_s)
+
+    def _common(self) -> dict[str, Any]:
+        """The base fields as keyword arguments for another representation."""
+        return {
+            "motor_ids": self.motor_ids,
+            "units": self.units,
+            "period_s": self.period_s,
+            "hold": dict(self.hold),
+        }
+
+    # ----------------------------------------------------- identity and pickling
+    def _key(self) -> tuple[Any, ...]:
+        params = json.dumps(self.to_params(), sort_keys=True)
+        return (
+            type(self),
+            self.motor_ids,
+            self.units,
+            self.period_s,
+            tuple(self.hold.items()),
+            params,
+        )
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Gait):
+            return NotImplemented
+        return self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Rebuild through __init__ so unpickled copies are validated and read-only
+        # again (a MappingProxyType cannot be pickled directly).
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        fields["hold"] = dict(self.hold)
+        return (_rebuild, (type(self), fields))
+
+
+def _rebuild(cls: type[Gait], fields: dict[str, Any]) -> Gait:
+    return cls(**fields)
+
+
+# ---------------------------------------------------------------- validation helpers
+def _as_number(value: Any, what: str) -> float:
+    """A finite real number (bool and str rejected) as float."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+        raise ValueError(f"{what} must be a number, got {type(value).__name__}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{what} must be finite, got {number}")
+    return number
+
+
+def _as_id(value: Any, what: str) -> int:
+    """A Robotis servo ID (int in 1..18)."""
+    if isinstance(value, bool):
+        raise ValueError(f"{what}: servo ID must be an integer, got {value!r}")
+    try:
+        motor_id = operator.index(value)
+    except TypeError:
+        raise ValueError(f"{what}: servo ID must be an integer, got {value!r}") from None
+    if motor_id not in SERVO_IDS:
+        raise ValueError(f"{what}: servo ID {motor_id} is outside 1..{NUM_JOINTS}")
+    return motor_id
+
+
+def _as_count(value: Any, what: str, minimum: int = 1) -> int:
+    """An integer >= minimum."""
+    if isinstance(value, bool):
+        raise ValueError(f"{what} must be an integer, got {value!r}")
+    try:
+        count = operator.index(value)
+    except TypeError:
+        raise ValueError(f"{what} must be an integer, got {value!r}") from None
+    if count < minimum:
+        raise ValueError(f"{what} must be >= {minimum}, got {count}")
+    return count
+
+
+def _check_nested(value: Any, ndim: int, what: str) -> None:
+    """Raise unless ``value`` is an ndim-deep nest of lists/tuples of real numbers."""
+    if ndim == 0:
+        _as_number(value, what)
+        return
+    if not isinstance(value, list | tuple):
+        raise ValueError(f"{what} must be a list, got {type(value).__name__}")
+    for index, item in enumerate(value):
+        _check_nested(item, ndim - 1, f"{what}[{index}]")
+
+
+def as_float_array(value: Any, ndim: int, what: str) -> np.ndarray:
+    """Validate and copy numeric input into a read-only float array.
+
+    Args:
+      value: nested lists/tuples of real numbers or a numeric numpy array.
+      ndim: required number of dimensions (rectangular).
+      what: name used in error messages, e.g. "params.table".
+
+    Returns:
+      A new read-only float64 array of that ndim with finite entries.
+    """
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "iuf":
+            raise ValueError(f"{what} must be numeric, got dtype {value.dtype}")
+    else:
+        _check_nested(value, ndim, what)
+        if ndim == 2 and len({len(row) for row in value}) > 1:
+            raise ValueError(f"{what} rows have different lengths")
+    array = np.array(value, dtype=float)
+    if array.ndim != ndim:
+        raise ValueError(f"{what} must be {ndim}-D, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{what} contains NaN or infinite values")
+    array.flags.writeable = False
+    return array
+
+
+def check_rows(array: Sized, num_motors: int, what: str) -> None:
+    """Raise unless ``array`` has one row (first axis entry) per driven motor."""
+    if len(array) != num_motors:
+        raise ValueError(
+            f"{what} has {len(array)} rows but motor_ids has {num_motors} motors "
+            "(wrong number of motors)"
+        )
