@@ -278,6 +278,35 @@ def test_cycle_continuity_closed_cycle_and_bad_shape():
         metrics.cycle_continuity(np.zeros(5))
 
 
+# --- heading ---------------------------------------------------------------------
+
+
+def test_heading_change_adds_up_full_turns_and_ignores_tilt():
+    # Yaw of 0 -> 170 -> 350 -> 530 degrees about z (two wraps through +-180), with the
+    # torso also pitched 10 degrees forward (yaw is read from the projected x axis).
+    yaw = np.deg2rad([0.0, 170.0, 350.0, 530.0])
+    pitch = np.deg2rad(10.0)
+    qz = np.column_stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)])
+    qy = np.array([np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0])
+
+    def mul(a, b):
+        w1, x1, y1, z1 = a
+        w2, x2, y2, z2 = b
+        return [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+
+    quat = np.array([mul(q, qy) for q in qz])
+    traj = make_traj(path([0.0, 0.1, 0.2, 0.3]), torso_quat=quat)
+    assert metrics.heading_change(traj, Z_FALL) == pytest.approx(530.0)
+    # Turning right is negative.
+    right = make_traj(path([0.0, 0.1]), torso_quat=np.array([[1, 0, 0, 0], qz[1] * [1, 0, 0, -1]]))
+    assert metrics.heading_change(right, Z_FALL) == pytest.approx(-170.0)
+
+
 # --- compute_metrics -----------------------------------------------------------------
 
 KEYS = {
@@ -291,6 +320,7 @@ KEYS = {
     "abs_m",
     "zmp_error_m",
     "energy_j",
+    "heading_change_deg",
     "mass_kg",
     "cycles",
     "sim_time_s",

@@ -145,6 +145,7 @@ def _format_metrics(r: dict) -> str:
         f"  backwards sway ABS (4.3)  {r['abs_m']:.3f} m",
         f"  ZMP error                 {zmp}",
         f"  energy                    {r['energy_j']:.2f} J",
+        f"  heading change            {r['heading_change_deg']:+.1f} deg (+ = left)",
         f"  cycle continuity          {r['cycle_continuity_rad']:.3f} rad",
     ]
     if r["unstable"]:

@@ -292,6 +292,29 @@ def cycle_continuity(values_rad: np.ndarray) -> float:
     return float(np.mean(np.abs(v[:, -1] - v[:, 0])))
 
 
+def heading_change(traj: Trajectory, z_fall_m: float) -> float:
+    """How far the robot turned, from its torso's heading, over the valid samples.
+
+    The heading is the direction of the torso's forward (x) axis projected on the floor,
+    unwrapped over time, so several full turns add up. Positive = turned left
+    (counter-clockwise seen from above); the thesis' original gait turned right.
+
+    Args:
+      traj: the rollout.
+      z_fall_m: fall height of P in m.
+
+    Returns:
+      Heading change in degrees; 0 with fewer than 2 samples.
+    """
+    q = np.asarray(traj.torso_quat)[valid_slice(traj, z_fall_m)]
+    if q.shape[0] < 2:
+        return 0.0
+    w, x, y, z = q.T
+    # First column of the rotation matrix: the torso's x axis in the world.
+    yaw = np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
+    return float(np.degrees(yaw[-1] - yaw[0]))
+
+
 def _json_float(value: float) -> float | None:
     """A plain float, or None where it is not finite (JSON has no NaN or inf)."""
     value = float(value)
@@ -308,7 +331,7 @@ def compute_metrics(traj: Trajectory, z_fall_m: float, penalty_m: float) -> dict
 
     Returns:
       Dict with keys distance_m, dx_m, dy_m, straightness_m, fell, time_to_fall_s,
-      fall_penalty_m, abs_m, zmp_error_m, energy_j, mass_kg, cycles, sim_time_s,
+      fall_penalty_m, abs_m, zmp_error_m, energy_j, heading_change_deg, mass_kg, cycles, sim_time_s,
       unstable, error. Values are plain Python floats, an int (cycles), bools, a str
       (error) or None: time_to_fall_s is None without a fall, zmp_error_m is None
       without foot contact, and any other non-finite float (possible only on corrupt
@@ -327,6 +350,7 @@ def compute_metrics(traj: Trajectory, z_fall_m: float, penalty_m: float) -> dict
         "abs_m": _json_float(accumulative_backwards_sway(traj, z_fall_m)),
         "zmp_error_m": _json_float(zmp_error(traj, z_fall_m)),
         "energy_j": _json_float(energy(traj, z_fall_m)),
+        "heading_change_deg": _json_float(heading_change(traj, z_fall_m)),
         "mass_kg": _json_float(traj.mass_kg),
         "cycles": int(traj.num_cycles),
         "sim_time_s": _json_float(traj.duration_s),
@@ -345,4 +369,5 @@ METRICS: dict[str, MetricFn] = {
     "zmp_error": zmp_error,
     "zmp_fitness": zmp_fitness,
     "energy": energy,
+    "heading_change": heading_change,
 }

@@ -640,13 +640,13 @@ def random_population(
       (population_size, num_motors, num_timestamps) genes in [lo, hi).
     """
     population_size = _check_count(population_size, "population_size", 1, np.iinfo(np.intp).max)
-    shape = tuple(int(size) for size in shape)
-    if len(shape) != 2 or min(shape) < 1:
+    dims = tuple(int(size) for size in shape)
+    if len(dims) != 2 or min(dims) < 1:
         raise ValueError(f"shape must be (num_motors, num_timestamps) >= 1, got {shape}")
     lo_b, hi_b = _motor_bound(lo), _motor_bound(hi)
     if np.any(lo_b > hi_b):
         raise ValueError("lo must not exceed hi")
-    uniform = rng.random((population_size, *shape))
+    uniform = rng.random((population_size, *dims))
     return lo_b + (hi_b - lo_b) * uniform
 
 
