@@ -132,6 +132,88 @@ def simulate(
     click.echo(_format_metrics(result))
 
 
+def _progress(row: dict) -> None:
+    eta = row["eta_s"]
+    eta_txt = f"{eta / 60:.1f} min" if eta >= 60 else f"{eta:.0f} s"
+    best = "n/a" if row["best_fitness"] is None else f"{row['best_fitness']:+.3f}"
+    rate = row["evals_per_s"] or 0.0
+    click.echo(
+        f"stage {row['stage']}/{row['num_stages']} ({row['mass_kg']:.2f} kg)  "
+        f"gen {row['generation']:>4}  best {best}  dist {row['best_distance_m']:.3f} m  "
+        f"ABS {row['best_abs_m']:.3f} m  fell {row['num_fell']:>3}  "
+        f"{rate:5.1f} evals/s  [{row['done']}/{row['total']}, ETA {eta_txt}]",
+        err=True,
+    )
+
+
+def _run_and_report(run_dir) -> None:
+    from evogait.evolve.runner import run_evolution
+
+    try:
+        result = run_evolution(run_dir, progress_fn=_progress)
+    except KeyboardInterrupt:
+        click.echo(f"interrupted; continue with: evogait resume {run_dir}", err=True)
+        raise SystemExit(130) from None
+    best = result["best_fitness"]
+    click.echo(
+        f"done: best fitness {best:+.4f}, distance {result['best_distance_m']:.3f} m, "
+        f"ABS {result['best_abs_m']:.3f} m -> {result['best_path']}"
+    )
+
+
+@cli.command()
+@click.argument("config", required=False)
+@click.option("--out", "out_dir", default=None, help="Run directory (default: runs/<name>-<time>).")
+@click.option("--seed", type=int, default=None, help="Root seed (overrides the config).")
+@click.option("--generations", type=int, default=None, help="Generations of every stage.")
+@click.option("--population", type=int, default=None, help="Population size.")
+@click.option("--workers", type=int, default=None, help="Simulation threads.")
+def evolve(config, out_dir, seed, generations, population, workers) -> None:
+    """Evolve a gait with the thesis' GA (built-in quick default without CONFIG)."""
+    import time as _time
+    from pathlib import Path
+
+    from evogait.evolve.checkpoint import CheckpointError
+    from evogait.evolve.config import QUICK, ConfigError, load_config, parse_config
+    from evogait.evolve.runner import RunDirError, create_run
+
+    try:
+        cfg = QUICK if config is None else load_config(config)
+        data = cfg.model_dump(mode="json")
+        if seed is not None:
+            data["seed"] = seed
+        if population is not None:
+            data["population_size"] = population
+        if workers is not None:
+            data["workers"] = workers
+        if generations is not None:
+            data["stages"] = [{**st, "generations": generations} for st in data["stages"]]
+        cfg = parse_config(data, "command line" if config is None else config)
+        out = Path(out_dir or f"runs/{cfg.name}-{_time.strftime('%Y%m%d-%H%M%S')}")
+        run_dir = create_run(cfg, out)
+    except (ConfigError, RunDirError, CheckpointError) as exc:
+        raise InputError(str(exc)) from None
+    click.echo(f"run directory: {run_dir}", err=True)
+    _run_and_report(run_dir)
+
+
+@cli.command()
+@click.argument("run_dir")
+def resume(run_dir) -> None:
+    """Continue an interrupted run from its last checkpoint."""
+    from evogait.evolve.checkpoint import CheckpointError, find_latest, load_checkpoint
+    from evogait.evolve.runner import RunDirError, load_run_config
+
+    try:
+        load_run_config(run_dir)
+        latest = find_latest(run_dir)
+        if latest is not None:
+            load_checkpoint(latest)
+    except (RunDirError, CheckpointError) as exc:
+        raise InputError(str(exc)) from None
+    _run_and_report(run_dir)
+
+
 def _format_metrics(r: dict) -> str:
     fall = f"yes, at {r['time_to_fall_s']:.2f} s" if r["fell"] else "no"
     zmp = "n/a" if r["zmp_error_m"] is None else f"{r['zmp_error_m'] * 1000:.1f} mm"

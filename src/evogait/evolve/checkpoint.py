@@ -1,0 +1,87 @@
+"""Atomic checkpoints of a run: one pickle per generation, the latest ones kept."""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import re
+import tempfile
+from pathlib import Path
+
+FORMAT = "evogait-checkpoint"
+VERSION = 1
+_NAME = re.compile(r"^s(\d+)_g(\d{6})\.pkl$")
+KEEP_LAST = 3
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be read; the message is one line."""
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write via a temp file in the same folder and os.replace: never a partial file."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode())
+
+
+def atomic_write_json(path: Path, obj: object) -> None:
+    atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
+
+
+def checkpoint_dir(run_dir: Path) -> Path:
+    return Path(run_dir) / "checkpoints"
+
+
+def save_checkpoint(run_dir: Path, state: dict) -> Path:
+    """Write ``state`` (must hold 'stage' and 'generation') atomically; prune old ones."""
+    folder = checkpoint_dir(run_dir)
+    folder.mkdir(exist_ok=True)
+    path = folder / f"s{state['stage']:02d}_g{state['generation']:06d}.pkl"
+    payload = {"format": FORMAT, "version": VERSION, **state}
+    atomic_write_bytes(path, pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL))
+    for old in _checkpoints(folder)[:-KEEP_LAST]:
+        old.unlink(missing_ok=True)
+    return path
+
+
+def _checkpoints(folder: Path) -> list[Path]:
+    if not folder.is_dir():
+        return []
+    found = [(tuple(map(int, m.groups())), p) for p in folder.iterdir() if (m := _NAME.match(p.name))]
+    return [p for _, p in sorted(found)]
+
+
+def find_latest(run_dir: Path) -> Path | None:
+    """Path of the highest-numbered checkpoint (stage, then generation), or None."""
+    found = _checkpoints(checkpoint_dir(run_dir))
+    return found[-1] if found else None
+
+
+def load_checkpoint(path: Path) -> dict:
+    """Read and check a checkpoint; raises CheckpointError (one line) when corrupt."""
+    try:
+        with open(path, "rb") as f:
+            state = pickle.load(f)
+    except Exception as exc:  # any unpickling failure means a corrupt file
+        raise CheckpointError(f"{path}: corrupt checkpoint ({type(exc).__name__})") from None
+    keys = {"stage", "generation", "population", "fitness", "metrics", "history", "stage_bests"}
+    if not isinstance(state, dict) or state.get("format") != FORMAT or not keys <= set(state):
+        raise CheckpointError(f"{path}: not an evogait checkpoint")
+    if state.get("version") != VERSION:
+        raise CheckpointError(f"{path}: unsupported checkpoint version {state.get('version')}")
+    return state
