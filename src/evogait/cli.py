@@ -237,8 +237,11 @@ def _format_metrics(r: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point: runs the CLI and turns bad input into one stderr line + exit 2."""
+    args = sys.argv[1:] if argv is None else argv
+    if not args:
+        args = ["--help"]
     try:
-        cli.main(args=argv, prog_name="evogait", standalone_mode=False)
+        cli.main(args=args, prog_name="evogait", standalone_mode=False)
     except InputError as exc:
         click.echo(f"evogait: error: {exc}", err=True)
         return 2

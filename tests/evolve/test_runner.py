@@ -72,17 +72,25 @@ def test_bad_configs_name_the_key(change, key):
 
 def test_bad_config_through_the_cli_writes_nothing(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text('population_size = 10\nnum_elites = 10\n')
+    bad.write_text("population_size = 10\nnum_elites = 10\n")
     out = tmp_path / "run"
-    r = subprocess.run(evolve_cli("evolve", str(bad), "--out", str(out)), capture_output=True,
-                       text=True, timeout=60)
+    r = subprocess.run(
+        evolve_cli("evolve", str(bad), "--out", str(out)),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and "num_elites" in r.stderr
     assert not out.exists()
     missing = tmp_path / "missing_gait.toml"
     missing.write_text('[init]\ngait = "nowhere.json"\n')
-    r = subprocess.run(evolve_cli("evolve", str(missing), "--out", str(out)), capture_output=True,
-                       text=True, timeout=60)
+    r = subprocess.run(
+        evolve_cli("evolve", str(missing), "--out", str(out)),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2 and "nowhere.json" in r.stderr and not out.exists()
 
 
@@ -90,14 +98,16 @@ def test_existing_run_dir_is_never_overwritten(tmp_path):
     (tmp_path / "keep.txt").write_text("precious")
     with pytest.raises(RunDirError, match="not empty"):
         create_run(cfg_with(), tmp_path)
-    r = subprocess.run(evolve_cli("evolve", "--out", str(tmp_path)), capture_output=True,
-                       text=True, timeout=60)
+    r = subprocess.run(
+        evolve_cli("evolve", "--out", str(tmp_path)), capture_output=True, text=True, timeout=60
+    )
     assert r.returncode == 2 and (tmp_path / "keep.txt").read_text() == "precious"
 
 
 def test_resume_refuses_non_runs_and_corrupt_checkpoints(tmp_path):
-    r = subprocess.run(evolve_cli("resume", str(tmp_path)), capture_output=True, text=True,
-                       timeout=60)
+    r = subprocess.run(
+        evolve_cli("resume", str(tmp_path)), capture_output=True, text=True, timeout=60
+    )
     assert r.returncode == 2 and "not an evogait run" in r.stderr
     run = create_run(cfg_with(), tmp_path / "run")
     (run / "checkpoints").mkdir()
@@ -133,7 +143,7 @@ def test_elites_are_not_reevaluated_and_the_ga_improves(tmp_path):
     rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
     assert [r["num_evals"] for r in rows] == [8, 6, 6, 6]
     best = [r["best_fitness"] for r in rows]
-    assert all(b2 >= b1 for b1, b2 in zip(best, best[1:]))  # elitism: never worse
+    assert all(b2 >= b1 for b1, b2 in zip(best, best[1:], strict=False))  # elitism: never worse
     assert (run / "best_stage1.json").read_text() == (run / "best.json").read_text()
 
 
@@ -158,14 +168,22 @@ def test_curriculum_starts_each_stage_from_the_last_population(tmp_path):
 
 
 def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path):
-    cfg = {**TINY, "stages": [{"mass_kg": 0.58, "generations": 4}, {"mass_kg": 1.3, "generations": 3}]}
+    stages = [{"mass_kg": 0.58, "generations": 4}, {"mass_kg": 1.3, "generations": 3}]
+    cfg = {**TINY, "stages": stages}
     (tmp_path / "cfg.json").write_text(json.dumps(cfg))
     ref = tmp_path / "ref"
-    subprocess.run(evolve_cli("evolve", str(tmp_path / "cfg.json"), "--out", str(ref)),
-                   check=True, capture_output=True, timeout=300)
+    subprocess.run(
+        evolve_cli("evolve", str(tmp_path / "cfg.json"), "--out", str(ref)),
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     run = tmp_path / "killed"
-    proc = subprocess.Popen(evolve_cli("evolve", str(tmp_path / "cfg.json"), "--out", str(run)),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        evolve_cli("evolve", str(tmp_path / "cfg.json"), "--out", str(run)),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
         latest = find_latest(run) if run.exists() else None

@@ -62,7 +62,9 @@ def save_checkpoint(run_dir: Path, state: dict) -> Path:
 def _checkpoints(folder: Path) -> list[Path]:
     if not folder.is_dir():
         return []
-    found = [(tuple(map(int, m.groups())), p) for p in folder.iterdir() if (m := _NAME.match(p.name))]
+    found = [
+        (tuple(map(int, m.groups())), p) for p in folder.iterdir() if (m := _NAME.match(p.name))
+    ]
     return [p for _, p in sorted(found)]
 
 

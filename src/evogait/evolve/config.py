@@ -156,7 +156,8 @@ def load_config(path: str | Path) -> RunConfig:
     try:
         data = json.loads(text) if p.suffix == ".json" else tomllib.loads(text)
     except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"{p}: not valid {'JSON' if p.suffix == '.json' else 'TOML'}: {exc}")
+        kind = "JSON" if p.suffix == ".json" else "TOML"
+        raise ConfigError(f"{p}: not valid {kind}: {exc}") from None
     return parse_config(data, str(p))
 
 

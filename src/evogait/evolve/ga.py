@@ -29,7 +29,8 @@ def gait_of(genome: np.ndarray, template: Gait) -> MatrixGait:
     hold = {}
     if ids.size:
         vals = np.array([template.hold[i] for i in ids])
-        hold = dict(zip(ids.tolist(), units.from_rad(units.to_rad(vals, template.units, ids), "ax12", ids).tolist(), strict=True))
+        ticks = units.from_rad(units.to_rad(vals, template.units, ids), "ax12", ids)
+        hold = dict(zip(ids.tolist(), ticks.tolist(), strict=True))
     return MatrixGait(
         table=np.clip(genome, TICK_LO, TICK_HI),
         motor_ids=template.motor_ids,
@@ -111,7 +112,9 @@ def next_generation(
                 hi=TICK_HI,
             )
         )
-    new_pop = np.concatenate([population[keep], np.stack(children)]) if children else population[keep]
+    new_pop = population[keep]
+    if children:
+        new_pop = np.concatenate([new_pop, np.stack(children)])
     new_fit = np.concatenate([fitness[keep], np.full(len(children), np.nan)])
     return new_pop, new_fit
 

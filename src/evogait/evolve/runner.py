@@ -211,8 +211,15 @@ def run_evolution(run_dir: Path, progress_fn: ProgressFn | None = None) -> dict:
             gens_this_session += 1
             if progress_fn is not None:
                 per_gen = (time.monotonic() - started) / gens_this_session
-                progress_fn({**row, "done": done, "total": total, "eta_s": per_gen * (total - done),
-                             "num_stages": len(cfg.stages)})
+                progress_fn(
+                    {
+                        **row,
+                        "done": done,
+                        "total": total,
+                        "eta_s": per_gen * (total - done),
+                        "num_stages": len(cfg.stages),
+                    }
+                )
             s, g = (s + 1, 0) if last_of_stage else (s, g + 1)
     return {**history[-1], "best_path": str(run_dir / "best.json")}
 
