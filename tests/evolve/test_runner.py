@@ -198,3 +198,22 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path):
     assert r.returncode == 0, r.stderr
     assert killed_at < find_latest(run).name
     _assert_same_run(ref, run)
+
+
+def test_init_from_an_earlier_runs_final_population(tmp_path):
+    first = create_run(cfg_with(stages=[{"mass_kg": 0.58, "generations": 2}]), tmp_path / "a")
+    run_evolution(first)
+    earlier = load_checkpoint(find_latest(first))
+    order = np.argsort(-earlier["fitness"], kind="stable")
+    cfg = cfg_with(
+        init={"source": "population", "population": str(first), "seconds_per_phase": 0.3},
+        stages=[{"mass_kg": 1.3, "generations": 1}],
+    )
+    second = create_run(cfg, tmp_path / "b")
+    run_evolution(second)
+    start = load_checkpoint(find_latest(second))
+    np.testing.assert_array_equal(start["population"], earlier["population"][order])
+    with pytest.raises(ConfigError, match="no checkpoint"):
+        create_run(
+            cfg_with(init={"source": "population", "population": str(tmp_path)}), tmp_path / "c"
+        )
