@@ -45,6 +45,17 @@ _preset_option = click.option(
 )
 
 
+_backend_option = click.option(
+    "--backend",
+    type=click.Choice(["threads", "processes", "ray"]),
+    default=None,
+    help="Evaluation backend (default threads); results are identical on every backend.",
+)
+_address_option = click.option(
+    "--address", default=None, help="Ray cluster address HOST:PORT or 'auto' (--backend ray)."
+)
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 def cli() -> None:
     """evogait: evolve walking gaits for the Robotis Bioloid Premium in MuJoCo."""
@@ -146,11 +157,15 @@ def _progress(row: dict) -> None:
     )
 
 
-def _run_and_report(run_dir) -> None:
+def _run_and_report(run_dir, execution: dict | None = None) -> None:
+    from evogait.evaluate.ray import RayUnavailableError
+    from evogait.evolve.config import ConfigError
     from evogait.evolve.runner import run_evolution
 
     try:
-        result = run_evolution(run_dir, progress_fn=_progress)
+        result = run_evolution(run_dir, progress_fn=_progress, execution=execution)
+    except (RayUnavailableError, ConfigError) as exc:
+        raise InputError(str(exc)) from None
     except KeyboardInterrupt:
         click.echo(f"interrupted; continue with: evogait resume {run_dir}", err=True)
         raise SystemExit(130) from None
@@ -167,8 +182,10 @@ def _run_and_report(run_dir) -> None:
 @click.option("--seed", type=int, default=None, help="Root seed (overrides the config).")
 @click.option("--generations", type=int, default=None, help="Generations of every stage.")
 @click.option("--population", type=int, default=None, help="Population size.")
-@click.option("--workers", type=int, default=None, help="Simulation threads.")
-def evolve(config, out_dir, seed, generations, population, workers) -> None:
+@click.option("--workers", type=int, default=None, help="Threads, processes or Ray actors.")
+@_backend_option
+@_address_option
+def evolve(config, out_dir, seed, generations, population, workers, backend, address) -> None:
     """Evolve a gait with the thesis' GA (built-in quick default without CONFIG)."""
     import time as _time
     from pathlib import Path
@@ -186,6 +203,10 @@ def evolve(config, out_dir, seed, generations, population, workers) -> None:
             data["population_size"] = population
         if workers is not None:
             data["workers"] = workers
+        if backend is not None:
+            data["backend"] = backend
+        if address is not None:
+            data["address"] = address
         if generations is not None:
             data["stages"] = [{**st, "generations": generations} for st in data["stages"]]
         cfg = parse_config(data, "command line" if config is None else config)
@@ -199,8 +220,11 @@ def evolve(config, out_dir, seed, generations, population, workers) -> None:
 
 @cli.command()
 @click.argument("run_dir")
-def resume(run_dir) -> None:
-    """Continue an interrupted run from its last checkpoint."""
+@click.option("--workers", type=int, default=None, help="Threads, processes or Ray actors.")
+@_backend_option
+@_address_option
+def resume(run_dir, workers, backend, address) -> None:
+    """Continue an interrupted run from its last checkpoint (on any backend)."""
     from evogait.evolve.checkpoint import CheckpointError, find_latest, load_checkpoint
     from evogait.evolve.runner import RunDirError, load_run_config
 
@@ -211,7 +235,12 @@ def resume(run_dir) -> None:
             load_checkpoint(latest)
     except (RunDirError, CheckpointError) as exc:
         raise InputError(str(exc)) from None
-    _run_and_report(run_dir)
+    execution = {
+        k: v
+        for k, v in (("workers", workers), ("backend", backend), ("address", address))
+        if v is not None
+    }
+    _run_and_report(run_dir, execution or None)
 
 
 def _format_metrics(r: dict) -> str:

@@ -16,8 +16,8 @@ import pytest
 
 from evogait.evolve.checkpoint import find_latest, load_checkpoint
 from evogait.evolve.config import ConfigError, FitnessConfig, parse_config
-from evogait.evolve.evaluate import fitness_of
 from evogait.evolve.runner import RunDirError, create_run, run_evolution
+from evogait.fitness import fitness_of
 
 # A fast run: 8 individuals, 1 cycle of a gait played 3x faster than the default.
 TINY = {
@@ -124,7 +124,7 @@ def _final(run: Path):
     state = load_checkpoint(find_latest(run))
     best = json.loads((run / "best.json").read_text())
     rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
-    timing = {"evals_per_s", "wall_s"}
+    timing = {"evals_per_s", "wall_s", "sim_steps_per_s", "backend", "workers", "worker_restarts"}
     return state, best, [{k: v for k, v in r.items() if k not in timing} for r in rows]
 
 

@@ -99,8 +99,15 @@ class RunConfig(_Strict):
     """Gait cycles per evaluation (thesis: 5)."""
     moving_speed: int = Field(0, ge=0, le=1023)
     """AX-12 moving-speed register during evaluation (0 = maximum)."""
+    sim_dt: float = Field(0.004, gt=0, le=0.01)
+    """Physics step in s; 4 ms keeps the fitness ranking of 1 ms (Spearman >= 0.987,
+    benchmarks/timestep_study.py)."""
+    backend: Literal["threads", "processes", "ray"] = "threads"
+    """Evaluation backend (results do not depend on it)."""
     workers: int = Field(2, ge=1)
-    """Simulation threads (results do not depend on it)."""
+    """Threads, worker processes or Ray actors (results do not depend on it)."""
+    address: str | None = None
+    """Ray cluster address (HOST:PORT or 'auto'); none starts a local Ray for the run."""
     init: InitConfig = InitConfig()
     fitness: FitnessConfig = FitnessConfig()
     stages: tuple[StageConfig, ...] = (StageConfig(mass_kg=0.58, generations=1000),)
@@ -118,6 +125,9 @@ class RunConfig(_Strict):
                 f"tournament_size ({self.tournament_size}) is larger than population_size "
                 f"({self.population_size})"
             )
+        ratio = 0.02 / self.sim_dt  # trajectories are recorded every 20 ms
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(f"sim_dt ({self.sim_dt}) must divide 0.02 s (the recording step)")
         if not self.stages:
             raise ValueError("stages is empty")
         if self.init.source == "population" and not self.init.population:

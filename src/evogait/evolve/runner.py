@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from evogait.evaluate import EvalSpec, make_evaluator
 from evogait.evolve import ga
 from evogait.evolve.checkpoint import (
     CheckpointError,
@@ -26,7 +27,6 @@ from evogait.evolve.checkpoint import (
     save_checkpoint,
 )
 from evogait.evolve.config import ConfigError, RunConfig, parse_config
-from evogait.evolve.evaluate import Evaluator
 from evogait.gait import Gait, GaitFileError, gait_to_dict, load_gait, original_gait
 
 
@@ -114,7 +114,9 @@ def _best_gait_doc(cfg, template, state, stage) -> dict:
     return gait_to_dict(gait, name=f"{cfg.name}_stage{stage + 1}", meta=meta)
 
 
-def _row(cfg, s, g, pop, fit, metrics, num_evals, wall_s) -> dict:
+def _row(cfg, s, g, pop, fit, metrics, new_metrics, wall_s) -> dict:
+    num_evals = len(new_metrics)
+    steps = sum(m.get("sim_steps", 0) for m in new_metrics)
     finite = fit[np.isfinite(fit)]
     i = int(np.argmax(np.where(np.isfinite(fit), fit, -np.inf)))
     best = metrics[i]
@@ -134,18 +136,37 @@ def _row(cfg, s, g, pop, fit, metrics, num_evals, wall_s) -> dict:
         "diversity_ticks": ga.diversity(pop),
         "num_evals": num_evals,
         "evals_per_s": num_evals / wall_s if wall_s > 0 else None,
+        "sim_steps_per_s": steps / wall_s if wall_s > 0 else None,
+        "backend": cfg.backend,
+        "workers": cfg.workers,
         "wall_s": wall_s,
     }
 
 
-def run_evolution(run_dir: Path, progress_fn: ProgressFn | None = None) -> dict:
+EXECUTION_KEYS = ("backend", "workers", "address")
+
+
+def run_evolution(
+    run_dir: Path, progress_fn: ProgressFn | None = None, execution: dict | None = None
+) -> dict:
     """Run (or continue) the evolution in ``run_dir`` to its end.
+
+    Args:
+      run_dir: a directory made by ``create_run``.
+      progress_fn: called with each generation's log row (plus done/total/eta_s).
+      execution: overrides of where it runs ('backend', 'workers', 'address'); these
+        never change the result.
 
     Returns:
       The last generation's log row plus 'best_path'.
     """
     run_dir = Path(run_dir)
     cfg = load_run_config(run_dir)
+    if execution:
+        unknown = set(execution) - set(EXECUTION_KEYS)
+        if unknown:
+            raise ValueError(f"not execution settings: {sorted(unknown)}")
+        cfg = parse_config({**cfg.model_dump(mode="json"), **execution}, "execution settings")
     template = _template(cfg)
     latest = find_latest(run_dir)
     if latest is None:
@@ -165,7 +186,9 @@ def run_evolution(run_dir: Path, progress_fn: ProgressFn | None = None) -> dict:
     done = sum(st.generations for st in cfg.stages[:s]) + g
     started = time.monotonic()
     gens_this_session = 0
-    with Evaluator(cfg, template) as evaluate, open(run_dir / "metrics.jsonl", "a") as log:
+    spec = EvalSpec.from_config(cfg, template)
+    evaluator = make_evaluator(cfg.backend, cfg.workers, cfg.address)
+    with evaluator as evaluate, open(run_dir / "metrics.jsonl", "a") as log:
         while s < len(cfg.stages):
             t0 = time.monotonic()
             rng = np.random.default_rng([cfg.seed, s, g])
@@ -183,11 +206,12 @@ def run_evolution(run_dir: Path, progress_fn: ProgressFn | None = None) -> dict:
                     metrics = [None] * len(pop)
                     fit[:] = np.nan  # group winners are re-evaluated (cheap, keeps it simple)
             todo = np.flatnonzero(np.isnan(fit))
-            f, m = evaluate(pop[todo], cfg.stages[s].mass_kg)
+            f, m = evaluate(spec, pop[todo], cfg.stages[s].mass_kg)
             fit[todo] = f
             for i, mi in zip(todo, m, strict=True):
                 metrics[i] = mi
-            row = _row(cfg, s, g, pop, fit, metrics, len(todo), time.monotonic() - t0)
+            row = _row(cfg, s, g, pop, fit, metrics, m, time.monotonic() - t0)
+            row["worker_restarts"] = int(getattr(evaluate, "num_restarts", 0))
             history.append(row)
             state = {
                 "stage": s,

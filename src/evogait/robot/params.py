@@ -100,8 +100,9 @@ class RobotParams:
     """Knee to ankle pitch, TYPEA-URDF (BKOP says 76.4 mm) [E]."""
     foot_x_offset_m: float = 0.0
     """Sole centre ahead of the ankle axis; TYPEA-URDF centres it (DXYDAS: -16 mm) [E]."""
-    sim_dt: float = 0.002
-    """Physics time step in s."""
+    sim_dt: float = 0.004
+    """Physics time step in s. 4 ms ranks a population like a 1 ms reference (Spearman
+    0.987-0.992 on the light and heavy model; benchmarks/timestep_study.py)."""
 
     @property
     def mass_scale(self) -> float:

@@ -173,6 +173,7 @@ def _simulate(
     active = np.ones(nb, dtype=bool)
     unstable = np.zeros(nb, dtype=bool)
     errors: list[str | None] = [None] * nb
+    sim_steps = np.zeros(nb, dtype=int)
     j0 = 0
     while active.any():
         ids = np.flatnonzero(active)
@@ -186,6 +187,7 @@ def _simulate(
         out_state, sensordata = pool.rollout(
             model, datas, state[ids], ctrl, nstep=n, control_spec=mujoco.mjtState.mjSTATE_CTRL.value
         )
+        sim_steps[ids] += n
         for row, i in enumerate(ids):
             ok_rows = _finite_prefix(out_state[row], sensordata[row], j0, dt)
             keep = steps < total_steps[i]
@@ -215,6 +217,7 @@ def _simulate(
             bool(unstable[i]),
             errors[i],
             every * dt,
+            int(sim_steps[i]),
         )
         for i in range(nb)
     ]
@@ -243,6 +246,7 @@ def _trajectory(
     unstable: bool,
     error: str | None,
     record_dt: float,
+    sim_steps: int,
 ) -> Trajectory:
     qvel = sd[:, layout.qvel]
     # The servo's output torque includes its back-EMF term (modelled as joint damping).
@@ -267,4 +271,5 @@ def _trajectory(
         mass_kg=float(sc.robot.mass_kg),
         unstable=unstable,
         error=error,
+        extra={"sim_steps": sim_steps},
     )
