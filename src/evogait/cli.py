@@ -190,6 +190,7 @@ def evolve(config, out_dir, seed, generations, population, workers, backend, add
     import time as _time
     from pathlib import Path
 
+    from evogait.evaluate.ray import RayUnavailableError
     from evogait.evolve.checkpoint import CheckpointError
     from evogait.evolve.config import QUICK, ConfigError, load_config, parse_config
     from evogait.evolve.runner import RunDirError, create_run
@@ -210,9 +211,13 @@ def evolve(config, out_dir, seed, generations, population, workers, backend, add
         if generations is not None:
             data["stages"] = [{**st, "generations": generations} for st in data["stages"]]
         cfg = parse_config(data, "command line" if config is None else config)
+        if cfg.backend == "ray":
+            from evogait.evaluate.ray import check_available
+
+            check_available(cfg.address)
         out = Path(out_dir or f"runs/{cfg.name}-{_time.strftime('%Y%m%d-%H%M%S')}")
         run_dir = create_run(cfg, out)
-    except (ConfigError, RunDirError, CheckpointError) as exc:
+    except (ConfigError, RunDirError, CheckpointError, RayUnavailableError) as exc:
         raise InputError(str(exc)) from None
     click.echo(f"run directory: {run_dir}", err=True)
     _run_and_report(run_dir)

@@ -33,6 +33,13 @@ def _import_ray():
     return ray
 
 
+def check_available(address: str | None) -> None:
+    """Fail fast (one line) if Ray is missing or ``address`` does not answer."""
+    _import_ray()
+    if address is not None:
+        _check_reachable(address)
+
+
 def _check_reachable(address: str, timeout_s: float = 3.0) -> None:
     if address == "auto":
         return

@@ -230,8 +230,10 @@ def _finite_prefix(states: np.ndarray, sensordata: np.ndarray, j0: int, dt: floa
     simulation whose accelerations blow up), so non-increasing time marks instability.
     """
     expected = (j0 + 1 + np.arange(states.shape[0])) * dt
-    good = np.isfinite(states).all(axis=1) & np.isfinite(sensordata).all(axis=1)
-    good &= np.abs(states[:, 0] - expected) < 0.5 * dt
+    good = np.abs(states[:, 0] - expected) < 0.5 * dt  # False for NaN time too
+    if good.all() and np.isfinite(states[-1]).all() and np.isfinite(sensordata).all():
+        return states.shape[0]
+    good &= np.isfinite(states).all(axis=1) & np.isfinite(sensordata).all(axis=1)
     bad = np.flatnonzero(~good)
     return int(bad[0]) if bad.size else states.shape[0]
 
