@@ -202,9 +202,12 @@ def build_xml(params: RobotParams | None = None) -> str:
     """MJCF text of the robot on a flat floor."""
     p = params or RobotParams()
     sv = p.servo
+    # Euler integrates joint damping (the servos' back-EMF) implicitly; the position
+    # actuators have no velocity gain, so implicitfast would add cost and nothing else
+    # (same metrics to 3 decimals, ~12 % slower per step, measured).
     return f"""<mujoco model="bioloid_type_a">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="{p.sim_dt:.10g}" integrator="implicitfast" solver="Newton" iterations="50"/>
+  <option timestep="{p.sim_dt:.10g}" integrator="Euler" solver="Newton" iterations="50"/>
   <default>
     <joint damping="{sv.damping_nms_per_rad:.10g}" armature="{sv.armature_kgm2:.10g}"
       frictionloss="{sv.frictionloss_nm:.10g}"/>
