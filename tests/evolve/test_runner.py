@@ -217,3 +217,29 @@ def test_init_from_an_earlier_runs_final_population(tmp_path):
         create_run(
             cfg_with(init={"source": "population", "population": str(tmp_path)}), tmp_path / "c"
         )
+
+
+def test_processes_backend_gives_the_threads_result(tmp_path):
+    a = create_run(cfg_with(backend="threads"), tmp_path / "threads")
+    b = create_run(cfg_with(backend="processes", workers=2), tmp_path / "processes")
+    run_evolution(a)
+    run_evolution(b)
+    _assert_same_run(a, b)
+    rows = [json.loads(x) for x in (b / "metrics.jsonl").read_text().splitlines()]
+    assert {r["backend"] for r in rows} == {"processes"}
+
+
+def test_interrupted_on_threads_resumed_on_processes_equals_uninterrupted(tmp_path):
+    ref = create_run(cfg_with(), tmp_path / "ref")
+    run_evolution(ref)
+    run = create_run(cfg_with(), tmp_path / "run")
+
+    def stop_after_gen_1(row):
+        if row["generation"] == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_evolution(run, progress_fn=stop_after_gen_1)
+    assert find_latest(run).name == "s00_g000001.pkl" and not (run / "best.json").exists()
+    run_evolution(run, execution={"backend": "processes", "workers": 2})
+    _assert_same_run(ref, run)
