@@ -54,8 +54,10 @@ def population(size: int, seed: int = 0) -> list:
     return [template] + [ga.gait_of(g, template) for g in genomes[1:]]
 
 
-def fitnesses(gaits, mass_kg: float, dt: float, sim: Simulator) -> dict[str, np.ndarray]:
-    robot = RobotParams(mass_kg=mass_kg, sim_dt=dt)
+def fitnesses(
+    gaits, mass_kg: float, dt: float, sim: Simulator, friction: float = 0.8
+) -> dict[str, np.ndarray]:
+    robot = RobotParams(mass_kg=mass_kg, sim_dt=dt, floor_friction=friction)
     sc = Scenario(robot=robot)
     z_fall, penalty = pose.fall_limits(build_model(robot))
     out = {"distance": [], "abs": []}
@@ -71,6 +73,12 @@ def main() -> None:
     ap.add_argument("--population", type=int, default=40)
     ap.add_argument("--steps-ms", default="1,2,4,5,10")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument(
+        "--noise-floor",
+        action="store_true",
+        help="also rank at 1 ms with the floor friction changed by 1e-4 (relative): a "
+        "physically meaningless change that shows how chaotic the ranking itself is",
+    )
     args = ap.parse_args()
     gaits = population(args.population)
     steps = [float(s) / 1000 for s in args.steps_ms.split(",")]
@@ -90,6 +98,19 @@ def main() -> None:
                     "wall_s": wall,
                 }
                 result[f"{mass}kg_{dt * 1000:g}ms"] = row
+                if args.noise_floor and dt == steps[0]:
+                    g = fitnesses(gaits, mass, dt, sim, friction=0.8 * (1 + 1e-4))
+                    result[f"{mass}kg_noise_floor"] = {
+                        "spearman_distance": spearman(ref["distance"], g["distance"]),
+                        "spearman_abs": spearman(ref["abs"], g["abs"]),
+                    }
+                    if not args.json:
+                        nf = result[f"{mass}kg_noise_floor"]
+                        print(
+                            f"{mass:4.2f} kg  noise floor (1 ms, friction x1.0001): distance "
+                            f"{nf['spearman_distance']:.3f}  F-ABS {nf['spearman_abs']:.3f}",
+                            flush=True,
+                        )
                 if not args.json:
                     print(
                         f"{mass:4.2f} kg  dt {dt * 1000:4g} ms  Spearman vs 1 ms: distance "
