@@ -99,8 +99,8 @@ class RunConfig(_Strict):
     """Gait cycles per evaluation (thesis: 5)."""
     moving_speed: int = Field(0, ge=0, le=1023)
     """AX-12 moving-speed register during evaluation (0 = maximum)."""
-    sim_dt: float = Field(0.004, gt=0, le=0.01)
-    """Physics step in s; 4 ms keeps the fitness ranking of 1 ms (Spearman >= 0.987,
+    sim_dt: float = Field(0.0025, gt=0, le=0.01)
+    """Physics step in s; 2.5 ms keeps the fitness ranking of 1 ms (Spearman >= 0.974,
     benchmarks/timestep_study.py)."""
     backend: Literal["threads", "processes", "ray"] = "threads"
     """Evaluation backend (results do not depend on it)."""

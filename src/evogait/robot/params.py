@@ -100,9 +100,10 @@ class RobotParams:
     """Knee to ankle pitch, TYPEA-URDF (BKOP says 76.4 mm) [E]."""
     foot_x_offset_m: float = 0.0
     """Sole centre ahead of the ankle axis; TYPEA-URDF centres it (DXYDAS: -16 mm) [E]."""
-    sim_dt: float = 0.004
-    """Physics time step in s. 4 ms ranks a population like a 1 ms reference (Spearman
-    0.987-0.992 on the light and heavy model; benchmarks/timestep_study.py)."""
+    sim_dt: float = 0.0025
+    """Physics time step in s. At 2.5 ms a population of 100 ranks like at 1 ms
+    (Spearman 0.974-0.996 on the light and heavy model, as close as a 1e-4 friction
+    change at 1 ms: 0.978-0.999); 4 ms falls to 0.919 (benchmarks/timestep_study.py)."""
 
     @property
     def mass_scale(self) -> float:
