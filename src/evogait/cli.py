@@ -269,6 +269,17 @@ def _format_metrics(r: dict) -> str:
     return "\n".join(rows)
 
 
+def _register_commands() -> None:
+    """Commands that live with their subsystems (hardware transfer, results)."""
+    from evogait.hardware.commands import COMMANDS as HARDWARE
+
+    for command in HARDWARE:
+        cli.add_command(command)
+
+
+_register_commands()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: runs the CLI and turns bad input into one stderr line + exit 2."""
     args = sys.argv[1:] if argv is None else argv
@@ -284,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except click.exceptions.ClickException as exc:
         click.echo(f"evogait: error: {exc.format_message()}", err=True)
-        return 2
+        return 130 if exc.exit_code == 130 else 2  # 130: interrupted (Ctrl-C) on the robot
     return 0
 
 

@@ -1,0 +1,483 @@
+"""Live playback and pose reading over a USB2Dynamixel / U2D2 with the official SDK.
+
+Uses ``dynamixel_sdk`` (Robotis, Protocol 1.0): ping, read, write, and a group sync
+write of goal position + moving speed (addresses 30..33) per step. Safety rules:
+
+- every one of the 18 servos must answer a ping first (the missing ones are named);
+- every servo's own angle-limit registers (6/8) must admit the whole gait;
+- the robot moves from its present pose to the gait's first pose slowly (ramp speed),
+  every servo arriving together, and must get there;
+- goals never leave the calibration's limits, speeds never exceed the speed cap and
+  are never 0 (0 would mean full speed);
+- one servo per cycle is read back as a health check (it must answer, without error
+  bits);
+- torque goes off on all servos (0 to address 24) on Ctrl-C, on any error and at the
+  end, unless asked to hold.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from evogait.hardware.calibration import describe_servo
+from evogait.hardware.errors import (
+    ConnectionLostError,
+    HardwareError,
+    PlaybackInterruptedError,
+    PortError,
+    ServoError,
+)
+from evogait.hardware.plan import GaitPlan, ramp_duration_ms, ramp_speeds
+from evogait.robot.constants import SERVO_IDS
+
+ADDR_CW_LIMIT = 6
+ADDR_TORQUE_ENABLE = 24
+ADDR_GOAL_POSITION = 30
+ADDR_PRESENT_POSITION = 36
+PROTOCOL_VERSION = 1.0
+DEFAULT_BAUD = 1_000_000
+DEFAULT_LATENCY_MS = 16  # USB latency timer of FTDI-based adapters (USB2Dynamixel, U2D2)
+RAMP_TOLERANCE_TICKS = 20  # how close the ramp must get (gravity load leaves an error)
+RAMP_POLL_S = 0.1
+ERROR_BITS = {
+    0: "input voltage error (battery low or supply out of range)",
+    1: "angle limit error (goal outside its CW/CCW limit registers 6/8)",
+    2: "overheating error",
+    3: "range error",
+    4: "checksum error",
+    5: "overload error",
+    6: "instruction error",
+}
+
+
+try:
+    import termios
+
+    _PORT_ERRORS: tuple[type[BaseException], ...] = (OSError, termios.error)
+except ImportError:  # pragma: no cover - Windows
+    _PORT_ERRORS = (OSError,)
+_GLITCH3 = (0, -1, 0)
+
+
+def _sdk() -> Any:
+    try:
+        import dynamixel_sdk  # type: ignore[import-untyped]
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise HardwareError(
+            "live playback needs the Robotis SDK: pip install 'dynamixel-sdk>=4.0,<5'"
+        ) from None
+    return dynamixel_sdk
+
+
+def describe_error_bits(error: int) -> str:
+    """'overload error, angle limit error' for a status packet's error byte."""
+    return ", ".join(text for bit, text in ERROR_BITS.items() if error & (1 << bit))
+
+
+class Bus:
+    """One serial port with AX-12 servos on it (Protocol 1.0).
+
+    Every call turns SDK and serial failures into HardwareError subclasses with one
+    line of text. Use as a context manager; the port closes on exit.
+    """
+
+    def __init__(
+        self, port: str, baud: int = DEFAULT_BAUD, latency_ms: float = DEFAULT_LATENCY_MS
+    ) -> None:
+        self.port_name = port
+        self.baud = int(baud)
+        self.latency_ms = float(latency_ms)
+        self._sdk = _sdk()
+        self._port: Any = None
+        self._packet: Any = None
+        self.lost = False
+
+    # ------------------------------------------------------------ open/close
+    def open(self) -> Bus:
+        """Open the port; PortError with the reason if that fails."""
+        if os.sep in self.port_name and not os.path.exists(self.port_name):
+            raise PortError(
+                f"port {self.port_name} does not exist (is the USB2Dynamixel/U2D2 plugged in? "
+                "see ls /dev/ttyUSB* /dev/ttyACM*)"
+            )
+        latency_ms = self.latency_ms
+
+        class PortHandler(self._sdk.PortHandler):  # type: ignore[name-defined,misc]
+            """The SDK's port with this bus' latency: a status packet is awaited
+            2 x latency + 2 ms plus its transfer time (the SDK fixes latency at 16 ms)."""
+
+            def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802
+                self.packet_start_time = self.getCurrentTime()
+                self.packet_timeout = self.tx_time_per_byte * packet_length + latency_ms * 2.0 + 2.0
+
+        self._port = PortHandler(self.port_name)
+        self._packet = self._sdk.PacketHandler(PROTOCOL_VERSION)
+        try:
+            self._port.baudrate = self.baud
+            opened = self._port.openPort()
+        except Exception as error:  # serial.SerialException, OSError, ValueError
+            raise PortError(f"cannot open port {self.port_name}: {_reason(error)}") from None
+        if not opened:
+            raise PortError(
+                f"cannot open port {self.port_name} at {self.baud} bps (unsupported baud rate?)"
+            )
+        return self
+
+    def close(self) -> None:
+        """Close the port (errors while closing are ignored)."""
+        if self._port is not None and self._port.is_open:
+            with contextlib.suppress(Exception):  # the port may already be gone
+                self._port.closePort()
+
+    def __enter__(self) -> Bus:
+        return self.open()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------ primitives
+    def _call(self, what: str, fn: Callable[..., Any], *args: Any, glitch: Any = None) -> Any:
+        """Run one SDK call; port failures become ConnectionLostError.
+
+        The SDK can trip over a late or short status packet (an IndexError inside
+        ``ping``, say); that counts as a failed exchange and returns ``glitch``.
+        """
+        if self.lost:
+            raise ConnectionLostError(f"connection to {self.port_name} is lost")
+        # A Ctrl-C inside an earlier call can leave the SDK's busy flag set.
+        self._port.is_using = False
+        try:
+            return fn(self._port, *args)
+        except _PORT_ERRORS as error:  # serial.SerialException is an OSError
+            self.lost = True
+            raise ConnectionLostError(
+                f"connection to {self.port_name} lost during {what}: {_reason(error)}"
+            ) from None
+        except (IndexError, ValueError, TypeError):
+            self._port.is_using = False
+            return glitch
+
+    def ping(self, servo_id: int) -> bool:
+        """True if the servo answers a ping (one retry)."""
+        for _ in range(2):
+            _, result, _ = self._call("ping", self._packet.ping, servo_id, glitch=_GLITCH3)
+            if result == self._sdk.COMM_SUCCESS:
+                return True
+        return False
+
+    def missing(self, ids: Iterable[int] = SERVO_IDS) -> list[int]:
+        """IDs that do not answer a ping."""
+        return [servo_id for servo_id in ids if not self.ping(servo_id)]
+
+    def read(
+        self, servo_id: int, address: int, length: int, retries: int = 1
+    ) -> tuple[list[int], int]:
+        """Read ``length`` bytes; (data, error byte). ServoError if it never answers."""
+        for _ in range(retries + 1):
+            data, result, error = self._call(
+                "a read", self._packet.readTxRx, servo_id, address, length, glitch=([], -1, 0)
+            )
+            if result == self._sdk.COMM_SUCCESS and len(data) == length:
+                return list(data), int(error)
+        raise ServoError(
+            f"{describe_servo(servo_id)} does not answer on {self.port_name} "
+            f"(read of address {address}: {self._packet.getTxRxResult(result)})"
+        )
+
+    def read_word(self, servo_id: int, address: int) -> tuple[int, int]:
+        """(value, error byte) of a 2-byte register."""
+        data, error = self.read(servo_id, address, 2)
+        return data[0] | (data[1] << 8), error
+
+    def read_positions(self, ids: Sequence[int] = SERVO_IDS) -> np.ndarray:
+        """Present positions (address 36) of ``ids``; ServoError naming the silent ones."""
+        values, silent = [], []
+        for servo_id in ids:
+            try:
+                values.append(self.read_word(servo_id, ADDR_PRESENT_POSITION)[0])
+            except ServoError:
+                silent.append(servo_id)
+                values.append(-1)
+        if silent:
+            raise ServoError(
+                f"servo(s) {', '.join(map(str, silent))} do not answer on {self.port_name}"
+            )
+        return np.asarray(values, dtype=int)
+
+    def read_angle_limits(self, ids: Sequence[int] = SERVO_IDS) -> np.ndarray:
+        """(len(ids), 2) CW/CCW angle-limit registers (addresses 6..9)."""
+        limits = []
+        for servo_id in ids:
+            data, _ = self.read(servo_id, ADDR_CW_LIMIT, 4)
+            limits.append((data[0] | data[1] << 8, data[2] | data[3] << 8))
+        return np.asarray(limits, dtype=int)
+
+    def sync_write(
+        self, goals: np.ndarray, speeds: np.ndarray, ids: Sequence[int] = SERVO_IDS
+    ) -> None:
+        """One SYNC WRITE (instruction 0x83) of goal position + moving speed to ``ids``.
+
+        Args:
+          goals: (len(ids),) ticks, already inside the limits.
+          speeds: (len(ids),) moving speeds, 1..1023 (never 0).
+        """
+        group = self._sdk.GroupSyncWrite(self._port, self._packet, ADDR_GOAL_POSITION, 4)
+        for servo_id, goal, speed in zip(ids, goals, speeds, strict=True):
+            goal, speed = int(goal), int(speed)
+            if not (0 <= goal <= 1023 and 1 <= speed <= 1023):  # last line of defence
+                raise HardwareError(f"refusing goal {goal} / speed {speed} for servo {servo_id}")
+            group.addParam(servo_id, [goal & 0xFF, goal >> 8, speed & 0xFF, speed >> 8])
+        result = self._call("a sync write", lambda port: group.txPacket(), glitch=-1)
+        if result != self._sdk.COMM_SUCCESS:
+            self.lost = True
+            raise ConnectionLostError(
+                f"sync write failed on {self.port_name}: {self._packet.getTxRxResult(result)}"
+            )
+
+    def torque_off(self, ids: Sequence[int] = SERVO_IDS) -> list[int]:
+        """Write 0 to Torque Enable (24) of every servo; returns the IDs that failed."""
+        failed = []
+        for servo_id in ids:
+            ok = False
+            for _ in range(2):
+                try:
+                    result, _ = self._call(
+                        "torque off",
+                        self._packet.write1ByteTxRx,
+                        servo_id,
+                        ADDR_TORQUE_ENABLE,
+                        0,
+                        glitch=(-1, 0),
+                    )
+                except ConnectionLostError:
+                    break
+                if result == self._sdk.COMM_SUCCESS:
+                    ok = True
+                    break
+            if not ok:
+                failed.append(servo_id)
+        return failed
+
+
+def _reason(error: BaseException) -> str:
+    args: tuple[Any, ...] = tuple(getattr(error, "args", ()))
+    if len(args) == 2 and isinstance(args[0], int) and isinstance(args[1], str):
+        return f"[Errno {args[0]}] {args[1]}"  # termios.error, OSError
+    text = str(error).strip() or type(error).__name__
+    return text.splitlines()[0]
+
+
+# ------------------------------------------------------------------ playback
+@dataclass
+class PlaybackReport:
+    """What play_gait did (for messages and tests)."""
+
+    present: np.ndarray
+    ramp_speeds: np.ndarray
+    ramp_s: float
+    cycles_done: int = 0
+    steps_sent: int = 0
+    max_late_ms: float = 0.0
+    torque_off: bool = False
+
+
+def read_pose(bus: Bus) -> tuple[np.ndarray, list[int]]:
+    """Present positions of all 18 servos, -1 for the silent ones; (ticks, silent IDs)."""
+    ticks, silent = [], []
+    for servo_id in SERVO_IDS:
+        try:
+            ticks.append(bus.read_word(servo_id, ADDR_PRESENT_POSITION)[0])
+        except ServoError:
+            ticks.append(-1)
+            silent.append(servo_id)
+    return np.asarray(ticks, dtype=int), silent
+
+
+def preflight(bus: Bus, plan: GaitPlan) -> np.ndarray:
+    """Ping all 18 servos, check their angle-limit registers, read the present pose.
+
+    Returns:
+      (18,) present ticks. Raises ServoError naming the servos at fault.
+    """
+    missing = bus.missing(SERVO_IDS)
+    if missing:
+        raise ServoError(
+            f"servo(s) {', '.join(map(str, missing))} do not answer on {bus.port_name} at "
+            f"{bus.baud} bps: check cables, battery and IDs (all of 1..18 must answer)"
+        )
+    registers = bus.read_angle_limits(SERVO_IDS)
+    low, high = plan.ticks.min(axis=0), plan.ticks.max(axis=0)
+    for i, servo_id in enumerate(SERVO_IDS):
+        cw, ccw = registers[i]
+        if cw == 0 and ccw == 0:
+            raise ServoError(f"{describe_servo(servo_id)} is in wheel mode (angle limits 0/0)")
+        if low[i] < cw or high[i] > ccw:
+            raise ServoError(
+                f"{describe_servo(servo_id)}: the gait needs {low[i]}..{high[i]} but its angle "
+                f"limit registers (6/8) allow {cw}..{ccw}"
+            )
+    return bus.read_positions(SERVO_IDS)
+
+
+def _check_status(servo_id: int, error: int, when: str) -> None:
+    if error:
+        raise ServoError(f"{describe_servo(servo_id)} reports {describe_error_bits(error)} {when}")
+
+
+def ramp_to_start(
+    bus: Bus, plan: GaitPlan, present: np.ndarray, stop: threading.Event
+) -> tuple[np.ndarray, float]:
+    """Move slowly from ``present`` to the plan's first row and wait until it is reached.
+
+    Returns:
+      (speeds sent, seconds it took). Raises ServoError if a servo does not get there.
+    """
+    target = plan.start_pose
+    ramp_speed = plan.calibration.ramp_speed
+    speeds = ramp_speeds(present, target, ramp_speed)
+    bus.sync_write(target, speeds)
+    travel_s = ramp_duration_ms(present, target, ramp_speed) / 1000.0
+    deadline = time.monotonic() + 1.5 * travel_s + 2.0
+    start = time.monotonic()
+    while True:
+        if stop.is_set():
+            return speeds, time.monotonic() - start
+        time.sleep(RAMP_POLL_S)
+        now_pose = np.empty(len(SERVO_IDS), dtype=int)
+        for i, servo_id in enumerate(SERVO_IDS):
+            now_pose[i], error = bus.read_word(servo_id, ADDR_PRESENT_POSITION)
+            _check_status(servo_id, error, "while moving to the first pose")
+        off = np.abs(now_pose - target)
+        if off.max() <= RAMP_TOLERANCE_TICKS:
+            return speeds, time.monotonic() - start
+        if time.monotonic() > deadline:
+            i = int(np.argmax(off))
+            raise ServoError(
+                f"{describe_servo(SERVO_IDS[i])} did not reach the first pose within "
+                f"{deadline - start:.1f} s (at {now_pose[i]}, goal {target[i]}): is it blocked?"
+            )
+
+
+def play_gait(
+    bus: Bus,
+    plan: GaitPlan,
+    cycles: int = 1,
+    hold: bool = False,
+    stop: threading.Event | None = None,
+    log_fn: Callable[[str], None] | None = None,
+) -> PlaybackReport:
+    """Play a plan on the robot with every safety rule of this module.
+
+    Args:
+      bus: an open Bus.
+      plan: the gait's plan (make_plan).
+      cycles: gait cycles to play; 0 = until ``stop`` is set.
+      hold: keep torque on at the normal end (torque goes off on errors regardless).
+      stop: set it (e.g. from a SIGINT handler) to stop; torque then goes off and
+        PlaybackInterruptedError is raised.
+      log_fn: receives one line per phase.
+
+    Returns:
+      A PlaybackReport. Raises ServoError, ConnectionLostError or PlaybackInterruptedError, after
+      switching torque off (or saying that it could not).
+    """
+    stop = stop or threading.Event()
+    log = log_fn or (lambda line: None)
+    report: PlaybackReport | None = None
+    finished = False
+    try:
+        present = preflight(bus, plan)
+        log(f"all 18 servos answer on {bus.port_name}; moving slowly to the first pose")
+        speeds, ramp_s = ramp_to_start(bus, plan, present, stop)
+        report = PlaybackReport(present=present, ramp_speeds=speeds, ramp_s=ramp_s)
+        if not stop.is_set():
+            time.sleep(0.5)  # let the robot settle on the first pose
+            what = "until Ctrl-C" if cycles == 0 else f"{cycles} cycle(s)"
+            log(
+                f"playing {what} of {plan.period_s:.3f} s: {plan.num_steps} steps, "
+                f"moving speed {plan.speed}"
+            )
+            _cycle(bus, plan, cycles, stop, report)
+        if stop.is_set():
+            raise PlaybackInterruptedError("interrupted: gait stopped")
+        finished = True
+        return report
+    except BaseException as error:
+        if isinstance(error, KeyboardInterrupt):
+            error = PlaybackInterruptedError("interrupted: gait stopped")
+        if isinstance(error, HardwareError):
+            raise type(error)(error.message + _torque_off_note(bus)) from None
+        _torque_off_note(bus)
+        raise
+    finally:
+        if finished:
+            if hold:
+                log("done; holding the last pose (torque on)")
+            else:
+                failed = bus.torque_off(SERVO_IDS)
+                report.torque_off = not failed  # type: ignore[union-attr]
+                if failed:
+                    raise ServoError(
+                        f"gait done, but torque could not be switched off on servo(s) "
+                        f"{', '.join(map(str, failed))}: switch the robot's power off"
+                    )
+                log("done; torque off on all servos")
+
+
+def _torque_off_note(bus: Bus) -> str:
+    if bus.lost:
+        return "; torque could not be switched off (port lost): switch the robot's power off"
+    failed = bus.torque_off(SERVO_IDS)
+    if bus.lost:
+        return "; torque could not be switched off (port lost): switch the robot's power off"
+    if failed:
+        return (
+            f"; torque is off except on servo(s) {', '.join(map(str, failed))}, which did not "
+            "answer: switch the robot's power off"
+        )
+    return "; torque is off on all servos"
+
+
+def _cycle(
+    bus: Bus, plan: GaitPlan, cycles: int, stop: threading.Event, report: PlaybackReport
+) -> None:
+    speeds = np.full(len(SERVO_IDS), plan.speed, dtype=int)
+    offsets_s = np.concatenate([[0.0], np.cumsum(plan.delays_ms)[:-1]]) / 1000.0
+    start = time.monotonic()
+    cycle = 0
+    while cycles == 0 or cycle < cycles:
+        cycle_start = start + cycle * float(plan.delays_ms.sum()) / 1000.0
+        for row in range(plan.num_steps):
+            if stop.is_set():
+                return
+            due = cycle_start + offsets_s[row]
+            lag = time.monotonic() - due
+            if lag < 0:
+                time.sleep(-lag)
+            report.max_late_ms = max(report.max_late_ms, lag * 1000.0)
+            bus.sync_write(plan.ticks[row], speeds)
+            report.steps_sent += 1
+        # Health check: one servo per cycle must answer, without error bits.
+        servo_id = SERVO_IDS[cycle % len(SERVO_IDS)]
+        try:
+            _, error = bus.read_word(servo_id, ADDR_PRESENT_POSITION)
+        except ServoError:
+            raise ConnectionLostError(
+                f"{describe_servo(servo_id)} stopped answering during cycle {cycle + 1} "
+                f"(power or cable lost?)"
+            ) from None
+        _check_status(servo_id, error, f"during cycle {cycle + 1}")
+        cycle += 1
+        report.cycles_done = cycle
+    # Wait out the last step so the final pose is reached before torque goes off.
+    end = start + cycle * float(plan.delays_ms.sum()) / 1000.0
+    while not stop.is_set() and time.monotonic() < end:
+        time.sleep(min(0.01, max(0.0, end - time.monotonic())))

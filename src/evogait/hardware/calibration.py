@@ -1,0 +1,326 @@
+"""Per-robot calibration: simulated joint angles <-> AX-12 ticks, joint limits, speed cap.
+
+The simulator's joint angle of servo ID i is ``(ticks - ZERO_TICKS[i]) * 300/1023 deg``
+with sign +1 for every ID, because the simulated joint axes already carry the fact
+sheet's signs (``reference/bioloid.md`` section 1). A real robot may differ: a horn
+mounted one spline off, or a servo mounted the other way round. The calibration file
+corrects that per ID:
+
+    robot_ticks = offset[i] + sign[i] * joint_rad / RAD_PER_TICK
+
+Defaults (used for every ID and field the file leaves out): sign +1, offset
+``evogait.units.ZERO_TICKS`` (512, 358/666 for the hip-yaw servos 7/8), and limits =
+the range the Robotis Type A motions use ("all motions" columns of fact sheet
+section 4) widened by 20 ticks (about 6 degrees) on each side and cut to 0..1023.
+Speeds are AX-12 moving-speed units (about 0.111 rpm each, fact sheet section 5): the
+speed cap 300 (about 33 rpm, 200 deg/s) is roughly half the AX-12's no-load speed,
+and the ramp to the first pose runs at 60 (about 7 rpm, 40 deg/s). 0 ("no speed
+control") is never sent to a servo.
+
+File format (JSON; every key but ``format`` optional)::
+
+    {
+      "format": "evogait-calibration", "format_version": 1,
+      "speed_cap": 300, "ramp_speed": 60,
+      "servos": {"13": {"sign": 1, "offset": 515, "min": 8, "max": 544}}
+    }
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evogait.hardware.errors import CalibrationError, write_text_atomic
+from evogait.robot.constants import JOINT_NAMES, SERVO_IDS
+from evogait.units import RAD_PER_TICK, TICKS_MAX, ZERO_TICKS
+
+FORMAT = "evogait-calibration"
+FORMAT_VERSION = 1
+NUM_SERVOS = len(SERVO_IDS)
+
+# Fact sheet section 4, "all motions" columns (raw ticks, IDs 1..18).
+MOTION_ENVELOPE_TICKS: tuple[tuple[int, int], ...] = (
+    (0, 833), (190, 1023), (145, 770), (253, 898), (155, 691), (356, 868),
+    (280, 421), (602, 743), (248, 541), (482, 775), (49, 611), (412, 968),
+    (28, 524), (499, 1015), (422, 850), (181, 601), (294, 572), (444, 729),
+)  # fmt: skip
+LIMIT_MARGIN_TICKS = 20
+DEFAULT_SPEED_CAP = 300
+DEFAULT_RAMP_SPEED = 60
+SPEED_MAX = 1023
+# One moving-speed unit is 0.111 rpm = 0.666 deg/s = 2.271 ticks/s (fact sheet section 5).
+TICKS_PER_S_PER_SPEED_UNIT = 0.111 * 6.0 / (300.0 / TICKS_MAX)
+
+
+def default_limits() -> tuple[tuple[int, int], ...]:
+    """Default (min, max) ticks per ID: the Robotis motion envelope +- 20 ticks, in 0..1023."""
+    return tuple(
+        (max(0, lo - LIMIT_MARGIN_TICKS), min(TICKS_MAX, hi + LIMIT_MARGIN_TICKS))
+        for lo, hi in MOTION_ENVELOPE_TICKS
+    )
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Mapping of simulated joint angles to one robot's servo ticks, plus safety limits.
+
+    Example:
+      >>> cal = Calibration()
+      >>> cal.to_ticks(np.zeros(18))[[0, 6, 7]].tolist()  # reference pose
+      [512.0, 358.0, 666.0]
+      >>> cal.limits_of(13)
+      (8, 544)
+    """
+
+    sign: tuple[int, ...] = (1,) * NUM_SERVOS
+    """Per ID (index 0 = ID 1): +1 or -1, direction of the robot's ticks vs the sim's."""
+    offset: tuple[float, ...] = tuple(float(v) for v in ZERO_TICKS)
+    """Per ID: robot ticks at simulated joint angle 0 (the reference pose)."""
+    lower: tuple[int, ...] = tuple(lo for lo, _ in default_limits())
+    """Per ID: lowest tick value ever sent (inclusive, >= 0)."""
+    upper: tuple[int, ...] = tuple(hi for _, hi in default_limits())
+    """Per ID: highest tick value ever sent (inclusive, <= 1023)."""
+    speed_cap: int = DEFAULT_SPEED_CAP
+    """Highest moving speed ever sent (AX-12 units, 1..1023)."""
+    ramp_speed: int = DEFAULT_RAMP_SPEED
+    """Moving speed of the slow move to the gait's first pose (1..speed_cap)."""
+    source: str = field(default="defaults", compare=False)
+    """Where the calibration came from (file path or "defaults"), for messages."""
+
+    def __post_init__(self) -> None:
+        for name in ("sign", "offset", "lower", "upper"):
+            if len(getattr(self, name)) != NUM_SERVOS:
+                raise CalibrationError(f"{self.source}: {name} needs {NUM_SERVOS} values")
+        for i, servo_id in enumerate(SERVO_IDS):
+            if self.sign[i] not in (1, -1):
+                raise CalibrationError(
+                    f"{self.source}: servo {servo_id} sign must be 1 or -1, got {self.sign[i]}"
+                )
+            if not 0 <= self.lower[i] <= self.upper[i] <= TICKS_MAX:
+                raise CalibrationError(
+                    f"{self.source}: servo {servo_id} limits {self.lower[i]}..{self.upper[i]} "
+                    f"must satisfy 0 <= min <= max <= {TICKS_MAX}"
+                )
+        if not 1 <= self.speed_cap <= SPEED_MAX:
+            raise CalibrationError(
+                f"{self.source}: speed_cap must be in 1..{SPEED_MAX} (0 would mean "
+                f"'no speed limit' on the AX-12), got {self.speed_cap}"
+            )
+        if not 1 <= self.ramp_speed <= self.speed_cap:
+            raise CalibrationError(
+                f"{self.source}: ramp_speed must be in 1..speed_cap ({self.speed_cap}), "
+                f"got {self.ramp_speed}"
+            )
+
+    # ---------------------------------------------------------------- mapping
+    def to_ticks(self, joint_rad: np.ndarray) -> np.ndarray:
+        """Simulated joint angles -> robot ticks (fractional, not clamped).
+
+        Args:
+          joint_rad: (..., 18) joint angles in rad, ID order.
+
+        Returns:
+          (..., 18) tick values.
+        """
+        sign = np.asarray(self.sign, dtype=float)
+        return np.asarray(self.offset) + sign * np.asarray(joint_rad, dtype=float) / RAD_PER_TICK
+
+    def to_rad(self, ticks: np.ndarray) -> np.ndarray:
+        """Robot ticks -> simulated joint angles in rad; inverse of to_ticks.
+
+        Args:
+          ticks: (..., 18) tick values, ID order.
+
+        Returns:
+          (..., 18) joint angles in rad.
+        """
+        sign = np.asarray(self.sign, dtype=float)
+        return sign * (np.asarray(ticks, dtype=float) - np.asarray(self.offset)) * RAD_PER_TICK
+
+    def limits_of(self, servo_id: int) -> tuple[int, int]:
+        """(min, max) ticks of one servo ID."""
+        return self.lower[servo_id - 1], self.upper[servo_id - 1]
+
+    def clamp(self, ticks: np.ndarray) -> np.ndarray:
+        """Clip (..., 18) ticks into the per-ID limits."""
+        return np.clip(ticks, np.asarray(self.lower), np.asarray(self.upper))
+
+    # ------------------------------------------------------------- file format
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON document of this calibration (every servo written out)."""
+        servos = {
+            str(servo_id): {
+                "name": JOINT_NAMES[i],
+                "sign": self.sign[i],
+                "offset": self.offset[i],
+                "min": self.lower[i],
+                "max": self.upper[i],
+            }
+            for i, servo_id in enumerate(SERVO_IDS)
+        }
+        return {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "speed_cap": self.speed_cap,
+            "ramp_speed": self.ramp_speed,
+            "servos": servos,
+        }
+
+
+SERVO_KEYS = ("name", "sign", "offset", "min", "max")
+
+
+def calibration_from_dict(document: Any, source: str = "calibration") -> Calibration:
+    """Validate a calibration document; missing IDs and fields take the defaults.
+
+    Args:
+      document: parsed JSON.
+      source: what to call it in error messages (usually the path).
+
+    Returns:
+      The calibration. Raises CalibrationError with one line naming the problem.
+    """
+
+    def fail(problem: str) -> CalibrationError:
+        return CalibrationError(f"{source}: {problem}")
+
+    if not isinstance(document, dict):
+        raise fail(f"expected a JSON object, got {type(document).__name__}")
+    extra = sorted(
+        set(document) - {"format", "format_version", "speed_cap", "ramp_speed", "servos"}
+    )
+    if extra:
+        raise fail(f"unknown key(s) {extra}")
+    if document.get("format") != FORMAT:
+        raise fail(f"format is {document.get('format')!r}, expected {FORMAT!r}")
+    if document.get("format_version", FORMAT_VERSION) != FORMAT_VERSION:
+        raise fail(f"unsupported format_version {document['format_version']!r}")
+    base = Calibration()
+    sign, offset = list(base.sign), list(base.offset)
+    lower, upper = list(base.lower), list(base.upper)
+    servos = document.get("servos", {})
+    if not isinstance(servos, dict):
+        raise fail("servos must be an object keyed by servo ID")
+    for key, entry in servos.items():
+        if not (isinstance(key, str) and key.isdigit() and int(key) in SERVO_IDS):
+            raise fail(f"servos key {key!r} is not a servo ID 1..{NUM_SERVOS}")
+        if not isinstance(entry, dict):
+            raise fail(f"servos[{key}] must be an object")
+        unknown = sorted(set(entry) - set(SERVO_KEYS))
+        if unknown:
+            raise fail(f"servos[{key}] has unknown key(s) {unknown}")
+        i = int(key) - 1
+        if "sign" in entry:
+            sign[i] = _integer(entry["sign"], f"servos[{key}].sign", fail)
+        if "offset" in entry:
+            offset[i] = _number(entry["offset"], f"servos[{key}].offset", fail)
+        if "min" in entry:
+            lower[i] = _integer(entry["min"], f"servos[{key}].min", fail)
+        if "max" in entry:
+            upper[i] = _integer(entry["max"], f"servos[{key}].max", fail)
+    speed_cap = _integer(document.get("speed_cap", base.speed_cap), "speed_cap", fail)
+    ramp_speed = _integer(
+        document.get("ramp_speed", min(base.ramp_speed, speed_cap)), "ramp_speed", fail
+    )
+    return Calibration(
+        sign=tuple(sign),
+        offset=tuple(offset),
+        lower=tuple(lower),
+        upper=tuple(upper),
+        speed_cap=speed_cap,
+        ramp_speed=ramp_speed,
+        source=source,
+    )
+
+
+def load_calibration(path: str | os.PathLike[str] | None) -> Calibration:
+    """Read a calibration file, or the defaults when ``path`` is None.
+
+    Args:
+      path: JSON calibration file, or None.
+
+    Returns:
+      The calibration. Raises CalibrationError naming the file and the problem.
+    """
+    if path is None:
+        return Calibration()
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        reason = getattr(error, "strerror", None) or str(error)
+        raise CalibrationError(f"{path}: cannot read calibration file: {reason}") from None
+    try:
+        document = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise CalibrationError(f"{path}: not valid JSON: {error}") from None
+    return calibration_from_dict(document, source=str(path))
+
+
+def save_calibration(
+    calibration: Calibration, path: str | os.PathLike[str], force: bool = False
+) -> Path:
+    """Write a calibration file atomically (refuses to overwrite without ``force``)."""
+    text = json.dumps(calibration.to_dict(), indent=2) + "\n"
+    return write_text_atomic(path, text, force=force)
+
+
+def calibration_from_reference_pose(
+    ticks: np.ndarray, base: Calibration | None = None, source: str = "reference pose"
+) -> Calibration:
+    """A calibration whose offsets are the ticks read with the robot in the reference pose.
+
+    The reference pose is the simulator's joint-angle zero (legs straight and vertical,
+    arms straight out sideways). Limits move with the offsets and stay in 0..1023.
+
+    Args:
+      ticks: (18,) present positions read in the reference pose, ID order.
+      base: calibration supplying signs, limits and speeds (defaults if None).
+      source: name for messages.
+
+    Returns:
+      The new calibration.
+    """
+    base = base or Calibration()
+    ticks = np.asarray(ticks, dtype=float)
+    shift = np.rint(ticks - np.asarray(base.offset)).astype(int)
+    lower = np.clip(np.asarray(base.lower) + shift, 0, TICKS_MAX)
+    upper = np.clip(np.asarray(base.upper) + shift, 0, TICKS_MAX)
+    return Calibration(
+        sign=base.sign,
+        offset=tuple(float(v) for v in ticks),
+        lower=tuple(int(v) for v in lower),
+        upper=tuple(int(v) for v in upper),
+        speed_cap=base.speed_cap,
+        ramp_speed=base.ramp_speed,
+        source=source,
+    )
+
+
+def _number(value: Any, what: str, fail: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+        raise fail(f"{what} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _integer(value: Any, what: str, fail: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise fail(f"{what} must be an integer, got {value!r}")
+    return int(value)
+
+
+def describe_servo(servo_id: int) -> str:
+    """'servo 13 (r_knee)'."""
+    return f"servo {servo_id} ({JOINT_NAMES[servo_id - 1]})"
+
+
+def as_mapping(values: np.ndarray) -> Mapping[int, int]:
+    """(18,) ID-ordered values -> {id: int value}."""
+    return {servo_id: int(values[i]) for i, servo_id in enumerate(SERVO_IDS)}

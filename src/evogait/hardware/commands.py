@@ -1,0 +1,369 @@
+"""Click commands of the hardware transfer: export, import, play, pose.
+
+``python -m evogait.hardware.commands --help`` runs them on their own; the evogait
+CLI registers the same command objects. Bad input raises click.ClickException
+subclasses (one stderr line, exit status 2); outputs are written atomically and never
+overwritten without --force.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import threading
+from pathlib import Path
+from types import FrameType
+
+import click
+import numpy as np
+
+from evogait.hardware.errors import HardwareError
+
+_calibration_option = click.option(
+    "--calibration",
+    "calibration_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Calibration file (JSON) of your robot; default: sign +1, fact-sheet offsets and limits.",
+)
+_clamp_option = click.option(
+    "--clamp", is_flag=True, help="Clip targets into the joint limits instead of refusing the gait."
+)
+_step_option = click.option(
+    "--step-ms",
+    type=float,
+    default=None,
+    help="Time between two sent poses in ms (default 24).",
+)
+_speed_option = click.option(
+    "--speed",
+    type=int,
+    default=None,
+    help="AX-12 moving speed of the gait, 1..speed cap (default: the calibration's speed_cap).",
+)
+_port_option = click.option(
+    "--port", required=True, help="Serial device of the USB2Dynamixel/U2D2, e.g. /dev/ttyUSB0."
+)
+_baud_option = click.option(
+    "--baud",
+    type=int,
+    default=1_000_000,
+    show_default=True,
+    help="Bus baud rate (Bioloid: 1 Mbps).",
+)
+_latency_option = click.option(
+    "--latency-ms",
+    type=click.FloatRange(min=1.0),
+    default=16.0,
+    show_default=True,
+    help="USB latency timer of the adapter; a status packet is awaited 2x this + 2 ms.",
+)
+
+
+def _load(gait_spec: str):  # noqa: ANN202 - returns a Gait
+    from evogait.gait import GaitFileError, load_gait
+
+    try:
+        return load_gait(gait_spec)
+    except GaitFileError as error:
+        raise HardwareError(str(error)) from None
+
+
+def _calibration(path: str | None):  # noqa: ANN202 - returns a Calibration
+    from evogait.hardware.calibration import load_calibration
+
+    return load_calibration(path)
+
+
+@click.command("export")
+@click.argument("gait_spec", metavar="GAIT")
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["cm530-c", "mtn"]),
+    required=True,
+    help="cm530-c: C program + Makefile for the CM-530; mtn: RoboPlus Motion file.",
+)
+@click.option(
+    "--out", "out", required=True, type=click.Path(), help="Output folder (cm530-c) or .mtn file."
+)
+@_calibration_option
+@_clamp_option
+@_speed_option
+@_step_option
+@click.option(
+    "--steps",
+    type=int,
+    default=None,
+    help="mtn: keyframes per cycle of a non-matrix gait (default 32).",
+)
+@click.option(
+    "--first-page",
+    type=int,
+    default=1,
+    show_default=True,
+    help="mtn: page number of the gait's first page.",
+)
+@click.option("--force", is_flag=True, help="Overwrite existing output files.")
+def export(
+    gait_spec: str,
+    fmt: str,
+    out: str,
+    calibration_path: str | None,
+    clamp: bool,
+    speed: int | None,
+    step_ms: float | None,
+    steps: int | None,
+    first_page: int,
+    force: bool,
+) -> None:
+    """Export GAIT (built-in name or gait file) for the physical robot."""
+    gait = _load(gait_spec)
+    calibration = _calibration(calibration_path)
+    if fmt == "mtn":
+        from evogait.hardware.mtn import write_motion
+
+        if speed is not None or step_ms is not None:
+            raise HardwareError("--speed and --step-ms apply to cm530-c only (use --steps for mtn)")
+        name = Path(gait_spec).stem if Path(gait_spec).suffix else gait_spec
+        path = write_motion(gait, out, calibration, steps, first_page, name[:32], clamp, force)
+        click.echo(f"wrote {path}")
+        return
+    from evogait.hardware.cm530 import write_cm530_project
+    from evogait.hardware.plan import DEFAULT_STEP_MS, make_plan, speed_shortfall
+
+    if steps is not None or first_page != 1:
+        raise HardwareError("--steps and --first-page apply to mtn only")
+    plan = make_plan(gait, calibration, speed, step_ms or DEFAULT_STEP_MS, clamp)
+    _warn_plan(plan, speed_shortfall(plan))
+    name = Path(gait_spec).stem if Path(gait_spec).suffix else gait_spec
+    folder = write_cm530_project(plan, out, gait_name=name, force=force)
+    click.echo(
+        f"wrote {folder} ({plan.num_steps} steps per {plan.period_s:.3f} s cycle); "
+        f"see {folder}/README.md"
+    )
+
+
+def _warn_plan(plan, shortfall: str | None) -> None:  # noqa: ANN001
+    if plan.num_clamped:
+        click.echo(
+            f"evogait: warning: --clamp clipped {plan.num_clamped} target(s) into the limits",
+            err=True,
+        )
+    if shortfall:
+        click.echo(f"evogait: warning: {shortfall}", err=True)
+
+
+@click.command("import")
+@click.argument("motion_path", metavar="FILE.mtn", type=click.Path(dir_okay=False))
+@click.option("--pages", required=True, help="Page range A-B (1-based, inclusive), e.g. 36-39.")
+@click.option(
+    "--out", required=True, type=click.Path(dir_okay=False), help="Gait file to write (JSON)."
+)
+@_calibration_option
+@click.option(
+    "--interpolation",
+    type=click.Choice(["linear", "smooth"]),
+    default="linear",
+    show_default=True,
+    help="How targets move between steps.",
+)
+@click.option(
+    "--step-ms",
+    type=float,
+    default=None,
+    help="Time grid of the gait in ms (default: the keyframes if evenly spaced, else 8).",
+)
+@click.option("--force", is_flag=True, help="Overwrite an existing gait file.")
+def import_motion(
+    motion_path: str,
+    pages: str,
+    out: str,
+    calibration_path: str | None,
+    interpolation: str,
+    step_ms: float | None,
+    force: bool,
+) -> None:
+    """Turn pages of a RoboPlus Motion file into a gait file."""
+    from evogait.gait import GaitFileError, save_gait
+    from evogait.hardware.mtn import motion_to_gait, parse_page_range, read_motion
+
+    motion = read_motion(motion_path)
+    first, last = parse_page_range(pages, len(motion.pages))
+    gait = motion_to_gait(
+        motion, first, last, _calibration(calibration_path), step_ms, interpolation
+    )
+    if Path(out).exists() and not force:
+        raise HardwareError(f"{out} exists; pass --force to overwrite it")
+    names = "+".join(p.name for p in motion.pages[first - 1 : last] if p.name)
+    meta = {"source": str(motion_path), "pages": f"{first}-{last}", "interpolation": interpolation}
+    try:
+        save_gait(gait, out, name=names or None, meta=meta)
+    except GaitFileError as error:
+        raise HardwareError(str(error)) from None
+    click.echo(
+        f"wrote {out}: {gait.num_timestamps} timestamps, {gait.period_s:.3f} s, "
+        f"motors {', '.join(map(str, gait.motor_ids))}"
+    )
+
+
+class _StopOnSignal:
+    """Sets an event on SIGINT/SIGTERM while playing, so the loop stops between packets."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self._previous: dict[int, object] = {}
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        self.event.set()
+
+    def __enter__(self) -> threading.Event:
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                self._previous[signum] = signal.signal(signum, self._handle)
+        return self.event
+
+    def __exit__(self, *exc: object) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)  # type: ignore[arg-type]
+
+
+@click.command("play")
+@click.argument("gait_spec", metavar="GAIT")
+@_port_option
+@_baud_option
+@_latency_option
+@click.option(
+    "--cycles",
+    type=int,
+    default=1,
+    show_default=True,
+    help="Gait cycles to play; 0 = until Ctrl-C.",
+)
+@_speed_option
+@click.option(
+    "--hold",
+    is_flag=True,
+    help="Keep torque on at the end (it goes off on errors and Ctrl-C anyway).",
+)
+@_calibration_option
+@_clamp_option
+@_step_option
+def play(
+    gait_spec: str,
+    port: str,
+    baud: int,
+    latency_ms: float,
+    cycles: int,
+    speed: int | None,
+    hold: bool,
+    calibration_path: str | None,
+    clamp: bool,
+    step_ms: float | None,
+) -> None:
+    """Play GAIT on the robot over a USB2Dynamixel/U2D2 (Protocol 1.0)."""
+    from evogait.hardware.bus import Bus, play_gait
+    from evogait.hardware.plan import DEFAULT_STEP_MS, make_plan, speed_shortfall
+
+    if cycles < 0:
+        raise HardwareError(f"--cycles must be 0 (until Ctrl-C) or more, got {cycles}")
+    plan = make_plan(
+        _load(gait_spec), _calibration(calibration_path), speed, step_ms or DEFAULT_STEP_MS, clamp
+    )
+    _warn_plan(plan, speed_shortfall(plan))
+
+    def log(line: str) -> None:
+        click.echo(f"evogait: {line}", err=True)
+
+    with _StopOnSignal() as stop, Bus(port, baud, latency_ms) as bus:
+        report = play_gait(bus, plan, cycles=cycles, hold=hold, stop=stop, log_fn=log)
+    click.echo(
+        f"played {report.cycles_done} cycle(s), {report.steps_sent} steps; "
+        f"latest step {report.max_late_ms:.1f} ms late"
+    )
+
+
+@click.command("pose")
+@_port_option
+@_baud_option
+@_latency_option
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@_calibration_option
+@click.option(
+    "--save-calibration",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="With the robot held in the reference pose, write a calibration file whose "
+    "offsets are the present positions.",
+)
+@click.option("--force", is_flag=True, help="Overwrite an existing --save-calibration file.")
+def pose(
+    port: str,
+    baud: int,
+    latency_ms: float,
+    as_json: bool,
+    calibration_path: str | None,
+    save_calibration: str | None,
+    force: bool,
+) -> None:
+    """Read and print every servo's present position (address 36); torque is left as it is."""
+    from evogait.hardware.bus import Bus, read_pose
+    from evogait.hardware.calibration import calibration_from_reference_pose
+    from evogait.hardware.calibration import save_calibration as save
+    from evogait.hardware.errors import ServoError
+    from evogait.robot.constants import JOINT_NAMES, SERVO_IDS
+
+    calibration = _calibration(calibration_path)
+    with Bus(port, baud, latency_ms) as bus:
+        ticks, silent = read_pose(bus)
+    angles = calibration.to_rad(np.where(ticks < 0, np.asarray(calibration.offset), ticks))
+    if as_json:
+        servos = {
+            str(sid): {
+                "name": JOINT_NAMES[i],
+                "ticks": None if ticks[i] < 0 else int(ticks[i]),
+                "angle_rad": None if ticks[i] < 0 else round(float(angles[i]), 6),
+                "angle_deg": None if ticks[i] < 0 else round(float(np.rad2deg(angles[i])), 3),
+            }
+            for i, sid in enumerate(SERVO_IDS)
+        }
+        document = {
+            "port": port,
+            "ticks": [None if t < 0 else int(t) for t in ticks],
+            "servos": servos,
+        }
+        click.echo(json.dumps(document))
+    else:
+        click.echo(f"{'ID':>3} {'joint':<17} {'ticks':>5} {'angle':>8}")
+        for i, sid in enumerate(SERVO_IDS):
+            if ticks[i] < 0:
+                click.echo(f"{sid:>3} {JOINT_NAMES[i]:<17} {'--':>5} {'--':>8}")
+            else:
+                click.echo(
+                    f"{sid:>3} {JOINT_NAMES[i]:<17} {ticks[i]:>5} {np.rad2deg(angles[i]):>7.1f}°"
+                )
+    if silent:
+        raise ServoError(
+            f"servo(s) {', '.join(map(str, silent))} do not answer on {port} at {baud} bps"
+        )
+    if save_calibration:
+        new = calibration_from_reference_pose(ticks, calibration, source=save_calibration)
+        path = save(new, save_calibration, force=force)
+        click.echo(f"wrote {path}", err=True)
+
+
+COMMANDS = (export, import_motion, play, pose)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+def hardware() -> None:
+    """evogait hardware transfer: CM-530 program, RoboPlus Motion files, live playback."""
+
+
+for _command in COMMANDS:
+    hardware.add_command(_command)
+
+
+if __name__ == "__main__":
+    sys.exit(hardware.main(prog_name="evogait"))

@@ -1,0 +1,131 @@
+"""Errors of the hardware transfer and atomic output files.
+
+Every error is a ``click.ClickException``: the evogait CLI prints it as one line on
+stderr and exits with status 2, never with a traceback.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+
+import click
+
+
+class HardwareError(click.ClickException):
+    """Base of every hardware-transfer error; one line, exit status 2."""
+
+    exit_code = 2
+
+
+class CalibrationError(HardwareError):
+    """The calibration file is missing, malformed or inconsistent."""
+
+
+class LimitError(HardwareError):
+    """A gait (or pose) leaves the per-joint limits of the calibration."""
+
+
+class MotionFileError(HardwareError):
+    """A RoboPlus Motion (.mtn) file cannot be read or written."""
+
+
+class OutputExistsError(HardwareError):
+    """The output exists and --force was not given."""
+
+
+class PortError(HardwareError):
+    """The serial port does not exist or cannot be opened."""
+
+
+class ServoError(HardwareError):
+    """Servos do not answer, or answer with an error status."""
+
+
+class ConnectionLostError(HardwareError):
+    """The bus connection dropped while the robot was moving."""
+
+
+class PlaybackInterruptedError(HardwareError):
+    """Playback was stopped by Ctrl-C (SIGINT) or SIGTERM; torque was switched off."""
+
+    exit_code = 130
+
+
+def write_text_atomic(path: str | os.PathLike[str], text: str, force: bool = False) -> Path:
+    """Write a text file atomically (temp file + os.replace), refusing to overwrite.
+
+    Args:
+      path: destination; its folder must exist.
+      text: content, written as UTF-8 (a leading BOM, if wanted, is part of ``text``).
+      force: overwrite an existing file.
+
+    Returns:
+      The path written. Raises OutputExistsError or HardwareError (old file untouched).
+    """
+    path = Path(path)
+    if path.exists() and not force:
+        raise OutputExistsError(f"{path} exists; pass --force to overwrite it")
+    if not path.parent.is_dir():
+        raise HardwareError(f"{path}: folder {path.parent} does not exist")
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        os.chmod(tmp_name, 0o644)
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp_name, path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_tree_atomic(
+    folder: str | os.PathLike[str], files: Mapping[str, str], force: bool = False
+) -> Path:
+    """Write a set of text files into a folder, all or nothing.
+
+    A new folder is built beside the destination and renamed into place. Into an
+    existing folder each file is replaced atomically; without ``force`` the call is
+    refused if any of the files already exists there (other files are left alone).
+
+    Args:
+      folder: destination folder; its parent must exist.
+      files: file name -> text.
+      force: replace files of the same names in an existing folder.
+
+    Returns:
+      The folder written.
+    """
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise OutputExistsError(f"{folder} exists and is not a folder")
+    clashes = sorted(name for name in files if (folder / name).exists())
+    if clashes and not force:
+        raise OutputExistsError(
+            f"{folder} already holds {', '.join(clashes)}; pass --force to overwrite"
+        )
+    parent = folder.parent
+    if not parent.is_dir():
+        raise HardwareError(f"{folder}: folder {parent} does not exist")
+    staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=parent))
+    try:
+        for name, text in files.items():
+            target = staging / name
+            target.write_text(text, encoding="utf-8", newline="")
+            os.chmod(target, 0o644)
+        if not folder.exists():
+            os.chmod(staging, 0o755)
+            os.replace(staging, folder)
+            return folder
+        for name in files:
+            os.replace(staging / name, folder / name)
+    finally:
+        if staging.exists():
+            shutil.rmtree(staging, ignore_errors=True)
+    return folder

@@ -1,0 +1,470 @@
+"""RoboPlus Motion (.mtn, version 1.01) export and import.
+
+Format (fact sheet section 7): UTF-8 with a BOM, header ``type=motion``,
+``version=1.01``, ``enable=`` and ``motor_type=`` with 26 values (IDs 0..25), then
+pages between ``page_begin`` and ``page_end`` (name, compliance, play_param, step
+lines of 26 goal positions + pause + play time, times in multiples of 8 ms), and ``=#``
+at the end. Pages are numbered 1.. in file order. A page holds at most 7 steps.
+
+Played motion (import): pages A..B in file order, each page ``repeat count`` times
+(its ``play_param`` next/exit links are not followed: the range is the loop). Each step
+moves from the previous pose to its own in ``play time / speed rate`` seconds and then
+holds it for ``pause / speed rate`` seconds; the motion is a loop, so the first step
+moves from the last step's pose. Time 0 is the arrival at the first step's pose, the
+gait's period is the loop's duration. Between poses the target is interpolated
+linearly or with a cosine ease (``smooth``); the Robotis engine's own acceleration
+profile ("ctrl inertial force") is not modelled.
+
+Export writes the gait's timestamps (a matrix gait's own, else ``num_steps`` samples)
+as steps of equal play time, 7 per page, pages chained by their next-page links into a
+loop. Play times are rounded up to 8 ms and the page's speed rate (3 decimals) makes up
+the difference, so the loop keeps the gait's period.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from evogait.gait import Gait, MatrixGait
+from evogait.hardware.calibration import Calibration
+from evogait.hardware.errors import LimitError, MotionFileError, write_text_atomic
+from evogait.robot.constants import SERVO_IDS
+from evogait.units import rad_to_ticks
+
+BOM = "\ufeff"
+NUM_SLOTS = 26  # IDs 0..25; slot 0 is a dummy
+STEPS_PER_PAGE = 7
+MAX_PAGES = 255
+TICK_S = 0.008  # the Robotis motion engine's tick
+DEFAULT_COMPLIANCE = 5  # slope 2**5 = 32, the AX-12 default
+DEFAULT_INERTIAL_FORCE = 5  # what the Robotis walking pages use
+INTERPOLATIONS = ("linear", "smooth")
+DEFAULT_EXPORT_STEPS = 32
+
+
+@dataclass(frozen=True)
+class MotionPage:
+    """One RoboPlus Motion page.
+
+    Attributes:
+      name: page name (may be empty).
+      compliance: 26 compliance levels (IDs 0..25).
+      next_page, exit_page, repeat: play_param links and repeat count.
+      speed_rate: playback speed multiplier (> 0).
+      inertial_force: "ctrl inertial force" (kept, not interpreted).
+      poses: (num_steps, 26) goal positions.
+      pauses_s: (num_steps,) pause after each step in s, as written.
+      times_s: (num_steps,) play (move) time of each step in s, as written.
+    """
+
+    name: str
+    compliance: tuple[int, ...]
+    next_page: int
+    exit_page: int
+    repeat: int
+    speed_rate: float
+    inertial_force: int
+    poses: np.ndarray
+    pauses_s: np.ndarray
+    times_s: np.ndarray
+
+
+@dataclass(frozen=True)
+class MotionFile:
+    """A parsed .mtn file: header flags and its pages (page k is ``pages[k - 1]``)."""
+
+    enable: tuple[int, ...]
+    motor_type: tuple[int, ...]
+    pages: tuple[MotionPage, ...]
+
+
+# ------------------------------------------------------------------ parsing
+def parse_motion(text: str, source: str = "motion file") -> MotionFile:
+    """Parse the text of a .mtn file.
+
+    Args:
+      text: file content (a leading BOM is allowed).
+      source: name used in error messages.
+
+    Returns:
+      The motion file. Raises MotionFileError naming the line and the problem.
+    """
+    lines = text.lstrip(BOM).splitlines()
+    header: dict[str, str] = {}
+    pages: list[MotionPage] = []
+    page: dict[str, object] | None = None
+    ended = False
+    for number, raw in enumerate(lines, start=1):
+        line = raw.strip()
+
+        def fail(problem: str, number: int = number) -> MotionFileError:
+            return MotionFileError(f"{source}: line {number}: {problem}")
+
+        if not line:
+            continue
+        if ended:
+            raise fail("text after the end marker '=#'")
+        if line == "=#":
+            if page is not None:
+                raise fail("'=#' inside a page (missing page_end)")
+            ended = True
+            continue
+        if line == "page_begin":
+            if page is not None:
+                raise fail("page_begin inside a page (missing page_end)")
+            page = {"steps": []}
+            continue
+        if line == "page_end":
+            if page is None:
+                raise fail("page_end without page_begin")
+            pages.append(_finish_page(page, fail))
+            page = None
+            continue
+        key, sep, value = line.partition("=")
+        if not sep:
+            raise fail(f"expected key=value, got {line[:40]!r}")
+        if page is None:
+            if key not in ("type", "version", "enable", "motor_type"):
+                raise fail(f"unknown header key {key!r}")
+            header[key] = value
+            continue
+        if key == "step":
+            page["steps"].append(_numbers(value, NUM_SLOTS + 2, "step", fail))  # type: ignore[attr-defined]
+        elif key in ("name", "compliance", "play_param"):
+            if key in page:
+                raise fail(f"{key} given twice in one page")
+            page[key] = value
+        else:
+            raise fail(f"unknown page key {key!r}")
+    if page is not None:
+        raise MotionFileError(f"{source}: file ends inside a page (missing page_end)")
+    if not ended:
+        raise MotionFileError(f"{source}: missing the end marker '=#'")
+    if header.get("type") != "motion":
+        raise MotionFileError(f"{source}: type is {header.get('type')!r}, expected 'motion'")
+    if "version" in header and header["version"] != "1.01":
+        raise MotionFileError(f"{source}: unsupported version {header['version']!r} (reads 1.01)")
+
+    def header_fail(problem: str) -> MotionFileError:
+        return MotionFileError(f"{source}: {problem}")
+
+    enable = _ints(
+        header.get("enable", "0 " + "1 " * 18 + "0 " * 7), NUM_SLOTS, "enable", header_fail
+    )
+    motor_type = _ints(
+        header.get("motor_type", "0 " * NUM_SLOTS), NUM_SLOTS, "motor_type", header_fail
+    )
+    return MotionFile(enable=enable, motor_type=motor_type, pages=tuple(pages))
+
+
+def _finish_page(page: dict[str, object], fail: object) -> MotionPage:
+    steps = np.asarray(page["steps"], dtype=float).reshape(-1, NUM_SLOTS + 2)
+    compliance = _ints(
+        str(page.get("compliance", f"{DEFAULT_COMPLIANCE} " * NUM_SLOTS)),
+        NUM_SLOTS,
+        "compliance",
+        fail,
+    )
+    params = _numbers(str(page.get("play_param", "0 0 1 1.0 32")), 5, "play_param", fail)
+    next_page, exit_page, repeat, speed_rate, inertial = params
+    if not speed_rate > 0:
+        raise fail(f"play_param speed rate must be positive, got {speed_rate:g}")  # type: ignore[operator]
+    if repeat < 0 or repeat != int(repeat):
+        raise fail(f"play_param repeat count must be a whole number >= 0, got {repeat:g}")  # type: ignore[operator]
+    if (steps[:, NUM_SLOTS:] < 0).any():
+        raise fail("step pause and play times must not be negative")  # type: ignore[operator]
+    return MotionPage(
+        name=str(page.get("name", "")),
+        compliance=compliance,
+        next_page=int(next_page),
+        exit_page=int(exit_page),
+        repeat=int(repeat),
+        speed_rate=float(speed_rate),
+        inertial_force=int(inertial),
+        poses=steps[:, :NUM_SLOTS],
+        pauses_s=steps[:, NUM_SLOTS],
+        times_s=steps[:, NUM_SLOTS + 1],
+    )
+
+
+def _numbers(value: str, count: int, what: str, fail: object) -> list[float]:
+    parts = value.split()
+    if len(parts) != count:
+        raise fail(f"{what} needs {count} numbers, got {len(parts)}")  # type: ignore[operator]
+    try:
+        numbers = [float(p) for p in parts]
+    except ValueError:
+        raise fail(f"{what} holds a value that is not a number: {value[:60]!r}") from None  # type: ignore[operator]
+    if not all(math.isfinite(n) for n in numbers):
+        raise fail(f"{what} holds a NaN or infinite value")  # type: ignore[operator]
+    return numbers
+
+
+def _ints(value: str, count: int, what: str, fail: object) -> tuple[int, ...]:
+    numbers = _numbers(value, count, what, fail)
+    if any(n != int(n) for n in numbers):
+        raise fail(f"{what} values must be whole numbers")  # type: ignore[operator]
+    return tuple(int(n) for n in numbers)
+
+
+def read_motion(path: str | os.PathLike[str]) -> MotionFile:
+    """Read and parse a .mtn file (UTF-8, with or without BOM)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        reason = getattr(error, "strerror", None) or str(error)
+        raise MotionFileError(f"{path}: cannot read motion file: {reason}") from None
+    return parse_motion(text, source=str(path))
+
+
+# ------------------------------------------------------------------- import
+def parse_page_range(spec: str, num_pages: int) -> tuple[int, int]:
+    """'A-B' or 'A' -> (A, B), 1-based inclusive, checked against the file."""
+    first, sep, last = spec.partition("-")
+    try:
+        a = int(first)
+        b = int(last) if sep else a
+    except ValueError:
+        raise MotionFileError(
+            f"--pages {spec!r}: expected A-B with page numbers, e.g. 36-39"
+        ) from None
+    if not 1 <= a <= b:
+        raise MotionFileError(f"--pages {spec!r}: need 1 <= A <= B")
+    if b > num_pages:
+        raise MotionFileError(f"--pages {spec!r}: the file has only {num_pages} pages")
+    return a, b
+
+
+def motion_keyframes(
+    motion: MotionFile, first: int, last: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The loop of keyframes played by pages first..last.
+
+    Returns:
+      poses (K, 26), move_s (K,) and pause_s (K,) after applying each page's speed rate
+      and repeat count. Raises MotionFileError if the pages hold no step.
+    """
+    poses, moves, pauses = [], [], []
+    for number in range(first, last + 1):
+        page = motion.pages[number - 1]
+        for _ in range(page.repeat):
+            poses.append(page.poses)
+            moves.append(page.times_s / page.speed_rate)
+            pauses.append(page.pauses_s / page.speed_rate)
+    if not poses or sum(len(p) for p in poses) == 0:
+        raise MotionFileError(f"pages {first}-{last} hold no step")
+    move_s, pause_s = np.concatenate(moves), np.concatenate(pauses)
+    if not (move_s + pause_s).sum() > 0:
+        raise MotionFileError(f"pages {first}-{last} last 0 s (every play and pause time is 0)")
+    return np.concatenate(poses), move_s, pause_s
+
+
+def sample_keyframes(
+    poses: np.ndarray,
+    move_s: np.ndarray,
+    pause_s: np.ndarray,
+    times_s: np.ndarray,
+    interpolation: str = "linear",
+) -> np.ndarray:
+    """Targets of the looped keyframe motion at given times.
+
+    Args:
+      poses: (K, n) keyframe poses; keyframe k is reached after move_s[k].
+      move_s: (K,) move time into keyframe k (keyframe 0 moves from keyframe K-1).
+      pause_s: (K,) hold time after keyframe k.
+      times_s: (m,) times, 0 = arrival at keyframe 0; wrapped into one loop.
+      interpolation: "linear" or "smooth" (cosine ease in and out).
+
+    Returns:
+      (m, n) targets.
+    """
+    if interpolation not in INTERPOLATIONS:
+        raise MotionFileError(f"unknown interpolation {interpolation!r}; choose {INTERPOLATIONS}")
+    num_keys = len(poses)
+    # Segments of the loop starting at arrival at key 0: hold 0, move 0->1, hold 1, ...,
+    # move (K-1)->0.
+    starts, ends, durations = [], [], []
+    for k in range(num_keys):
+        starts.append(poses[k])
+        ends.append(poses[k])
+        durations.append(pause_s[k])
+        nxt = (k + 1) % num_keys
+        starts.append(poses[k])
+        ends.append(poses[nxt])
+        durations.append(move_s[nxt])
+    durations_a = np.asarray(durations, dtype=float)
+    bounds = np.concatenate([[0.0], np.cumsum(durations_a)])
+    total = bounds[-1]
+    t = np.mod(np.asarray(times_s, dtype=float), total)
+    seg = np.clip(np.searchsorted(bounds, t, side="right") - 1, 0, len(durations_a) - 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = np.where(durations_a[seg] > 0, (t - bounds[seg]) / durations_a[seg], 1.0)
+    u = np.clip(u, 0.0, 1.0)
+    if interpolation == "smooth":
+        u = 0.5 - 0.5 * np.cos(np.pi * u)
+    a, b = np.asarray(starts)[seg], np.asarray(ends)[seg]
+    return a + (b - a) * u[:, None]
+
+
+def motion_to_gait(
+    motion: MotionFile,
+    first: int,
+    last: int,
+    calibration: Calibration,
+    step_ms: float | None = None,
+    interpolation: str = "linear",
+) -> MatrixGait:
+    """Turn motion pages into a periodic matrix gait in ax12 (simulator) units.
+
+    Robot ticks in the file are mapped back to simulated joint angles through the
+    calibration. IDs whose value changes become the gait's motors, constant ones are
+    held; IDs disabled in the file's ``enable`` flags keep the ready pose.
+
+    Args:
+      motion: parsed file.
+      first, last: page range, 1-based inclusive.
+      calibration: the robot's calibration (robot ticks -> joint angles).
+      step_ms: time grid of the gait in ms; None = the keyframes themselves when they
+        are equally spaced and have no pauses (linear only), else 8 ms.
+      interpolation: "linear" or "smooth".
+
+    Returns:
+      A MatrixGait whose period is the loop's duration.
+    """
+    poses, move_s, pause_s = motion_keyframes(motion, first, last)
+    total_s = float((move_s + pause_s).sum())
+    uniform = (
+        interpolation == "linear"
+        and not (pause_s > 0).any()
+        and np.allclose(move_s, move_s[0], rtol=0, atol=1e-9)
+    )
+    if step_ms is None and uniform:
+        robot = poses[:, 1 : len(SERVO_IDS) + 1]
+    else:
+        grid_ms = 8.0 if step_ms is None else float(step_ms)
+        if not grid_ms > 0:
+            raise MotionFileError(f"--step-ms must be positive, got {grid_ms:g}")
+        num = max(1, math.floor(total_s * 1000.0 / grid_ms + 0.5))
+        grid = np.arange(num) * total_s / num
+        robot = sample_keyframes(poses, move_s, pause_s, grid, interpolation)[
+            :, 1 : len(SERVO_IDS) + 1
+        ]
+    sim_ticks = rad_to_ticks(calibration.to_rad(robot))  # (T, 18) simulator ax12 units
+    enabled = [sid for sid in SERVO_IDS if motion.enable[sid]]
+    if not enabled:
+        raise MotionFileError("the file enables none of the servo IDs 1..18")
+    moving = [sid for sid in enabled if np.ptp(sim_ticks[:, sid - 1]) > 1e-9]
+    driven = moving or enabled
+    hold = {sid: float(sim_ticks[0, sid - 1]) for sid in enabled if sid not in driven}
+    table = sim_ticks[:, np.asarray(driven) - 1].T
+    return MatrixGait(
+        table=table, motor_ids=tuple(driven), units="ax12", period_s=total_s, hold=hold
+    )
+
+
+# ------------------------------------------------------------------- export
+def gait_to_motion_text(
+    gait: Gait,
+    calibration: Calibration,
+    num_steps: int | None = None,
+    first_page: int = 1,
+    name: str = "evogait",
+    clamp: bool = False,
+) -> str:
+    """RoboPlus Motion text for a gait.
+
+    Args:
+      gait: the gait; a MatrixGait keeps its own timestamps.
+      calibration: maps joint angles to robot ticks and holds the limits.
+      num_steps: keyframes per cycle for non-matrix gaits (default 32).
+      first_page: page number of the gait's first page (earlier pages are left empty).
+      name: page name prefix.
+      clamp: clip targets into the limits instead of refusing the gait.
+
+    Returns:
+      The file text, BOM first, '=#' last.
+    """
+    if isinstance(gait, MatrixGait) and num_steps is None:
+        num_steps = gait.num_timestamps
+    num_steps = DEFAULT_EXPORT_STEPS if num_steps is None else int(num_steps)
+    if num_steps < 1:
+        raise MotionFileError(f"--steps must be at least 1, got {num_steps}")
+    num_pages = math.ceil(num_steps / STEPS_PER_PAGE)
+    if first_page < 1 or first_page + num_pages - 1 > MAX_PAGES:
+        raise MotionFileError(
+            f"{num_steps} keyframes need {num_pages} pages from page {first_page}; "
+            f"a motion file holds {MAX_PAGES}"
+        )
+    times = np.arange(num_steps) * gait.period_s / num_steps
+    raw = np.floor(calibration.to_ticks(gait.joint_targets(times)) + 0.5)
+    lower, upper = np.asarray(calibration.lower), np.asarray(calibration.upper)
+    outside = (raw < lower) | (raw > upper)
+    if outside.any() and not clamp:
+        row, col = (int(v) for v in np.argwhere(outside)[0])
+        raise LimitError(
+            f"servo {SERVO_IDS[col]} leaves its limits at t = {times[row]:.3f} s "
+            f"(phase {row / num_steps:.3f}, timestamp {row} of {num_steps}): {raw[row, col]:.0f} "
+            f"ticks is outside {lower[col]}..{upper[col]}; pass --clamp to clip it"
+        )
+    ticks = np.clip(raw, lower, upper).astype(int)
+    # Equal play times in whole 8 ms ticks; the speed rate restores the true step time.
+    step_s = gait.period_s / num_steps
+    written_s = max(1, math.ceil(step_s / TICK_S - 1e-9)) * TICK_S
+    rate = round(written_s / step_s, 3)
+    if rate <= 0:
+        raise MotionFileError(f"step time {step_s * 1000:.3f} ms is too long for a speed rate")
+    lines = [
+        "type=motion",
+        "version=1.01",
+        "enable="
+        + " ".join(["0"] + ["1"] * len(SERVO_IDS) + ["0"] * (NUM_SLOTS - 1 - len(SERVO_IDS))),
+        "motor_type=" + " ".join(["0"] * NUM_SLOTS),
+    ]
+    compliance = " ".join([str(DEFAULT_COMPLIANCE)] * NUM_SLOTS)
+    last_page = first_page + num_pages - 1
+    for number in range(1, max(last_page, 1) + 1):
+        lines.append("page_begin")
+        if number < first_page:
+            lines += ["name=", f"compliance={compliance}", "play_param=0 0 1 1.0 32", "page_end"]
+            continue
+        part = number - first_page
+        nxt = number + 1 if number < last_page else first_page
+        label = name if num_pages == 1 else f"{name} {part + 1}/{num_pages}"
+        lines += [
+            f"name={label}",
+            f"compliance={compliance}",
+            f"play_param={nxt} 0 1 {_rate_text(rate)} {DEFAULT_INERTIAL_FORCE}",
+        ]
+        for row in range(part * STEPS_PER_PAGE, min(num_steps, (part + 1) * STEPS_PER_PAGE)):
+            slots = [0] + ticks[row].tolist() + [0] * (NUM_SLOTS - 1 - len(SERVO_IDS))
+            lines.append("step=" + " ".join(str(v) for v in slots) + f" 0.000 {written_s:.3f}")
+        lines.append("page_end")
+    lines.append("=#")
+    return BOM + "\n".join(lines) + "\n"
+
+
+def _rate_text(rate: float) -> str:
+    """Speed rate with 1 to 3 decimals, as RoboPlus writes it ("1.0", "2.7", "1.024")."""
+    text = f"{rate:.3f}".rstrip("0")
+    return text + "0" if text.endswith(".") else text
+
+
+def write_motion(
+    gait: Gait,
+    path: str | os.PathLike[str],
+    calibration: Calibration,
+    num_steps: int | None = None,
+    first_page: int = 1,
+    name: str = "evogait",
+    clamp: bool = False,
+    force: bool = False,
+) -> Path:
+    """Write a gait as a RoboPlus Motion file, atomically; see gait_to_motion_text."""
+    text = gait_to_motion_text(gait, calibration, num_steps, first_page, name, clamp)
+    return write_text_atomic(path, text, force=force)

@@ -1,0 +1,369 @@
+"""An emulated bus of AX-12 servos behind a real pseudo-terminal (Protocol 1.0).
+
+A thread reads instruction bytes from the pty master, resynchronises on 0xFF 0xFF,
+checks checksums and answers status packets for PING / READ / WRITE (not for the
+broadcast ID, and never for SYNC WRITE, which it applies). Each servo keeps a 50-byte
+control table; its present position moves toward the goal at the moving speed
+(0.111 rpm per unit, times ``time_scale`` so tests run fast). A goal outside the CW/CCW
+angle limits (addresses 6/8) is not applied and sets the angle-limit error bit.
+Writing a goal switches torque on, as on the real servo.
+
+Faults: ``silent_ids`` never answer (as if unplugged); ``drop_after_syncs=N`` closes
+the master and removes the device link after the N-th SYNC WRITE (the port vanishes
+mid-gait); ``overload_after_syncs=(ID, N)`` sets that servo's overload error bit after
+the N-th SYNC WRITE.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+import select
+import threading
+import time
+import tty
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+TICKS_PER_S_PER_UNIT = 0.111 * 6.0 / (300.0 / 1023.0)
+FULL_SPEED_UNITS = 532  # "0 = no speed control": the AX-12's own top speed
+ERR_ANGLE, ERR_CHECKSUM, ERR_OVERLOAD, ERR_INSTRUCTION = 0x02, 0x10, 0x20, 0x40
+
+
+def checksum(body: bytes) -> int:
+    """~(ID + LEN + INST/ERR + params) & 0xFF."""
+    return (~sum(body)) & 0xFF
+
+
+def instruction_packet(servo_id: int, instruction: int, params: bytes = b"") -> bytes:
+    """0xFF 0xFF ID LEN INST P.. CHK."""
+    body = bytes([servo_id, len(params) + 2, instruction]) + params
+    return b"\xff\xff" + body + bytes([checksum(body)])
+
+
+@dataclass
+class Servo:
+    """One emulated AX-12."""
+
+    servo_id: int
+    position: float = 512.0
+    table: bytearray = field(default_factory=lambda: bytearray(50))
+    angle_error: bool = False
+    overload: bool = False
+
+    def __post_init__(self) -> None:
+        t = self.table
+        t[0:2] = (12).to_bytes(2, "little")  # model number 12 = AX-12
+        t[2] = 24  # firmware
+        t[3] = self.servo_id
+        t[4] = 1  # 1 Mbps
+        t[5] = 250
+        t[6:8] = (0).to_bytes(2, "little")  # CW limit
+        t[8:10] = (1023).to_bytes(2, "little")  # CCW limit
+        t[14:16] = (1023).to_bytes(2, "little")
+        t[16] = 2
+        t[26], t[27], t[28], t[29] = 1, 1, 32, 32
+        t[30:32] = int(self.position).to_bytes(2, "little")
+        t[34:36] = (1023).to_bytes(2, "little")
+        t[42], t[43] = 120, 35
+        t[48] = 32
+
+    def word(self, address: int) -> int:
+        return int.from_bytes(self.table[address : address + 2], "little")
+
+    @property
+    def limits(self) -> tuple[int, int]:
+        return self.word(6), self.word(8)
+
+    def step(self, dt: float, time_scale: float) -> None:
+        if not self.table[24]:
+            return
+        goal, speed = self.word(30), self.word(32)
+        rate = (speed or FULL_SPEED_UNITS) * TICKS_PER_S_PER_UNIT * time_scale
+        delta = goal - self.position
+        move = max(-rate * dt, min(rate * dt, delta))
+        self.position += move
+        self.table[46] = int(abs(goal - self.position) > 0.5)
+
+    def refresh(self) -> None:
+        self.table[36:38] = int(round(self.position)).to_bytes(2, "little")
+
+    def error_byte(self) -> int:
+        return (ERR_ANGLE if self.angle_error else 0) | (ERR_OVERLOAD if self.overload else 0)
+
+    def write(self, address: int, data: bytes) -> None:
+        """Apply a write; a goal outside the angle limits sets the error bit instead."""
+        end = address + len(data)
+        merged = self._merged(address, data)
+        if address <= 31 and end > 30:  # touches Goal Position
+            goal = int.from_bytes(bytes(merged[30:32]), "little")
+            low = int.from_bytes(bytes(merged[6:8]), "little")
+            high = int.from_bytes(bytes(merged[8:10]), "little")
+            if low <= goal <= high:
+                self.angle_error = False
+                merged[24] = 1  # a goal switches torque on
+            else:
+                self.angle_error = True
+                merged[30:32] = self.table[30:32]
+        self.table[:] = merged
+
+    def _merged(self, address: int, data: bytes) -> bytearray:
+        copy = bytearray(self.table)
+        copy[address : address + len(data)] = data
+        return copy
+
+
+@dataclass
+class Received:
+    """One instruction packet the bus saw."""
+
+    time: float
+    servo_id: int
+    instruction: int
+    params: bytes
+    raw: bytes = b""
+    """The whole packet as received, header and checksum included."""
+
+
+class AX12Bus:
+    """Emulated servos on a pty; ``path`` is the device to open (a symlink to the slave).
+
+    The servos run in a forked child process (a real bus is another device: it must not
+    wait for the GIL of the process that plays the gait). The methods below ask the
+    child for a snapshot; after the ``with`` block they answer from the last one.
+    """
+
+    def __init__(
+        self,
+        folder: Path,
+        ids: range | list[int] = range(1, 19),
+        positions: dict[int, float] | None = None,
+        silent_ids: tuple[int, ...] = (),
+        limits: dict[int, tuple[int, int]] | None = None,
+        drop_after_syncs: int | None = None,
+        overload_after_syncs: tuple[int, int] | None = None,
+        time_scale: float = 20.0,
+    ) -> None:
+        self.servos = {
+            i: Servo(i, float((positions or {}).get(i, 512))) for i in ids if i not in silent_ids
+        }
+        for servo_id, (low, high) in (limits or {}).items():
+            self.servos[servo_id].table[6:8] = low.to_bytes(2, "little")
+            self.servos[servo_id].table[8:10] = high.to_bytes(2, "little")
+        self.time_scale = time_scale
+        self.drop_after_syncs = drop_after_syncs
+        self.overload_after_syncs = overload_after_syncs
+        self._received: list[Received] = []
+        self._bad_checksums = 0
+        self._dropped = False
+        self.lock = threading.Lock()
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        self.path = Path(folder) / "ttyAX12"
+        self.path.symlink_to(os.ttyname(self.slave))
+        self._conn: Any = None
+        self._process: Any = None
+        self._last: dict[str, Any] | None = None
+
+    # ------------------------------------------------------------- lifecycle
+    def __enter__(self) -> AX12Bus:
+        context = multiprocessing.get_context("fork")
+        self._conn, child = context.Pipe()
+        self._process = context.Process(target=self._child, args=(child,), daemon=True)
+        self._process.start()
+        os.close(self.master)  # the child owns the master: closing it there hangs up
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        with contextlib.suppress(Exception):
+            self._last = self._ask("state")
+            self._conn.send("stop")
+        self._process.join(timeout=5)
+        if self._process.is_alive():
+            self._process.kill()
+        self.path.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            os.close(self.slave)
+
+    def _ask(self, what: str) -> dict[str, Any]:
+        if self._last is not None and not self._process.is_alive():
+            return self._last
+        self._conn.send(what)
+        return self._conn.recv()
+
+    def _child(self, conn: Any) -> None:
+        os.close(self.slave)
+        self._run(conn)
+
+    def _drop(self) -> None:
+        if not self._dropped:
+            self._dropped = True
+            self.path.unlink(missing_ok=True)
+            with contextlib.suppress(OSError):
+                os.close(self.master)
+
+    def _snapshot(self) -> dict[str, Any]:
+        return {
+            "received": list(self._received),
+            "bad_checksums": self._bad_checksums,
+            "dropped": self._dropped,
+            "torque": {i: s.table[24] for i, s in self.servos.items()},
+            "goals": {i: s.word(30) for i, s in self.servos.items()},
+            "positions": {i: int(round(s.position)) for i, s in self.servos.items()},
+        }
+
+    # ------------------------------------------------------------ inspection
+    @property
+    def received(self) -> list[Received]:
+        """Every instruction packet seen, in order."""
+        return self._ask("state")["received"]
+
+    @property
+    def dropped(self) -> bool:
+        """True once the port was made to vanish (drop_after_syncs)."""
+        return self._ask("state")["dropped"]
+
+    @property
+    def bad_checksums(self) -> int:
+        """Packets whose checksum was wrong."""
+        return self._ask("state")["bad_checksums"]
+
+    def syncs(self) -> list[dict[int, tuple[int, int]]]:
+        """Every SYNC WRITE of goal+speed seen: [{id: (goal, speed)}, ...]."""
+        out = []
+        for packet in self.received:
+            if packet.instruction != 0x83:
+                continue
+            address, length = packet.params[0], packet.params[1]
+            assert (address, length) == (30, 4), (address, length)
+            groups = packet.params[2:]
+            entry = {}
+            for k in range(0, len(groups), length + 1):
+                g = groups[k : k + length + 1]
+                entry[g[0]] = (g[1] | g[2] << 8, g[3] | g[4] << 8)
+            out.append(entry)
+        return out
+
+    def torque(self) -> dict[int, int]:
+        """Torque Enable (24) of every servo."""
+        return self._ask("state")["torque"]
+
+    def goals(self) -> dict[int, int]:
+        """Goal Position (30) of every servo."""
+        return self._ask("state")["goals"]
+
+    def positions(self) -> dict[int, int]:
+        """Present position of every servo, rounded."""
+        return self._ask("state")["positions"]
+
+    # --------------------------------------------------------------- the bus
+    def _run(self, conn: Any) -> None:
+        buffer = bytearray()
+        last = time.monotonic()
+        while True:
+            watch = [conn] if self._dropped else [self.master, conn]
+            try:
+                ready, _, _ = select.select(watch, [], [], 0.002)
+            except (OSError, ValueError):
+                return
+            now = time.monotonic()
+            for servo in self.servos.values():
+                servo.step(now - last, self.time_scale)
+            last = now
+            if conn in ready:
+                try:
+                    message = conn.recv()
+                except EOFError:
+                    return
+                if message == "stop":
+                    return
+                conn.send(self._snapshot())
+            if self._dropped or self.master not in ready:
+                continue
+            try:
+                chunk = os.read(self.master, 4096)
+            except OSError:
+                self._drop()
+                continue
+            buffer += chunk
+            while not self._dropped:
+                packet = self._take_packet(buffer)
+                if packet is None:
+                    break
+                self._handle(*packet)
+
+    def _take_packet(self, buffer: bytearray) -> tuple[int, int, bytes, bool, bytes] | None:
+        while True:
+            start = buffer.find(b"\xff\xff")
+            if start < 0:
+                del buffer[:-1]
+                return None
+            del buffer[:start]
+            # Header may repeat (0xFF 0xFF 0xFF ...): the ID is the first non-0xFF byte.
+            while len(buffer) > 2 and buffer[2] == 0xFF:
+                del buffer[0]
+            if len(buffer) < 4:
+                return None
+            length = buffer[3]
+            if length < 2:
+                del buffer[:2]
+                continue
+            if len(buffer) < length + 4:
+                return None
+            raw = bytes(buffer[: length + 4])
+            body = raw[2:-1]
+            ok = raw[-1] == checksum(body)
+            del buffer[: length + 4]
+            return body[0], body[2], body[3:], ok, raw
+
+    def _reply(self, servo: Servo, params: bytes = b"", error: int | None = None) -> None:
+        err = servo.error_byte() if error is None else error
+        body = bytes([servo.servo_id, len(params) + 2, err]) + params
+        with contextlib.suppress(OSError):
+            os.write(self.master, b"\xff\xff" + body + bytes([checksum(body)]))
+
+    def _handle(self, servo_id: int, instruction: int, params: bytes, ok: bool, raw: bytes) -> None:
+        with self.lock:
+            self._received.append(Received(time.monotonic(), servo_id, instruction, params, raw))
+            if not ok:
+                self._bad_checksums += 1
+                if servo_id in self.servos:
+                    self._reply(self.servos[servo_id], error=ERR_CHECKSUM)
+                return
+            if instruction == 0x83 and servo_id == 0xFE:  # SYNC WRITE: apply, no reply
+                address, length = params[0], params[1]
+                groups = params[2:]
+                for k in range(0, len(groups) - length, length + 1):
+                    target = self.servos.get(groups[k])
+                    if target is not None:
+                        target.write(address, bytes(groups[k + 1 : k + 1 + length]))
+                syncs = sum(1 for r in self._received if r.instruction == 0x83)
+                if self.overload_after_syncs and syncs >= self.overload_after_syncs[1]:
+                    self.servos[self.overload_after_syncs[0]].overload = True
+                if self.drop_after_syncs is not None and syncs >= self.drop_after_syncs:
+                    self._drop()
+                return
+            targets = (
+                list(self.servos.values()) if servo_id == 0xFE else [self.servos.get(servo_id)]
+            )
+            for servo in targets:
+                if servo is None:
+                    continue  # nobody with that ID: silence
+                if instruction == 0x01:  # PING
+                    pass
+                elif instruction == 0x02:  # READ address, length
+                    servo.refresh()
+                    address, length = params[0], params[1]
+                    if servo_id != 0xFE:
+                        self._reply(servo, bytes(servo.table[address : address + length]))
+                    continue
+                elif instruction == 0x03:  # WRITE address, data...
+                    servo.write(params[0], params[1:])
+                else:
+                    if servo_id != 0xFE:
+                        self._reply(servo, error=ERR_INSTRUCTION)
+                    continue
+                if servo_id != 0xFE:
+                    self._reply(servo)
