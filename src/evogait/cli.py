@@ -272,8 +272,9 @@ def _format_metrics(r: dict) -> str:
 def _register_commands() -> None:
     """Commands that live with their subsystems (hardware transfer, results)."""
     from evogait.hardware.commands import COMMANDS as HARDWARE
+    from evogait.viz.commands import COMMANDS as RESULTS
 
-    for command in HARDWARE:
+    for command in (*RESULTS, *HARDWARE):
         cli.add_command(command)
 
 

@@ -1,0 +1,334 @@
+"""The HTML report of one run (``evogait report``): thesis chapter-5 figures, table, video.
+
+A report folder holds ``index.html``, every figure as PNG and SVG, the video, the shown
+gait files and ``data.json`` (the table's raw numbers). Everything is built from the run
+directory alone, so finished, running and crashed runs all get a report.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import shutil
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from evogait.viz import plots
+from evogait.viz.compare import build_comparison
+from evogait.viz.page import (
+    TABLE_COLUMNS,
+    Z_CYCLES,
+    Page,
+    ProgressFn,
+    bar_values,
+    format_cell,
+    path_series,
+    prepare_dir,
+    reproduction_notes,
+    step,
+    table_row,
+)
+from evogait.viz.rundata import (
+    GaitEntry,
+    GaitResult,
+    RunData,
+    load_run,
+    original_entry,
+    simulate_entries,
+)
+
+
+def _copy_gaits(run: RunData, out: Path, entries: Sequence[GaitEntry]) -> list[str]:
+    """Copy (or, for a checkpoint's best so far, write) the shown gait files; their names."""
+    from evogait.gait import save_gait
+
+    (out / "gaits").mkdir(exist_ok=True)
+    names = []
+    for e in entries:
+        if e.source.startswith("checkpoints/"):
+            name = f"stage{e.stage}_best_so_far_gen{e.generation}.json"
+            save_gait(
+                e.gait,
+                out / "gaits" / name,
+                name=name[:-5],
+                meta={
+                    "stage": e.stage,
+                    "generation": e.generation,
+                    "mass_kg": e.mass_kg,
+                    "from": e.source,
+                },
+            )
+        else:
+            name = e.source
+            shutil.copyfile(run.run_dir / name, out / "gaits" / name)
+        names.append(name)
+    if (run.run_dir / "best.json").is_file():
+        shutil.copyfile(run.run_dir / "best.json", out / "gaits" / "best.json")
+        names.append("best.json")
+    return names
+
+
+def _run_entries(run: RunData) -> tuple[list[GaitEntry], list[tuple[int, int]]]:
+    """Gaits to simulate: the original at each reached stage's mass, and every best.
+
+    Returns:
+      (entries, pairs): pairs[k] = (index of original, index of best) for each best.
+    """
+    entries: list[GaitEntry] = []
+    orig_at: dict[float, int] = {}
+    pairs = []
+    masses = [b.mass_kg for b in run.bests] or [run.config.stages[0].mass_kg]
+    for m in masses:
+        if m not in orig_at:
+            orig_at[m] = len(entries)
+            entries.append(original_entry(run, m))
+    for b in run.bests:
+        pairs.append((orig_at[b.mass_kg], len(entries)))
+        entries.append(b)
+    return entries, pairs
+
+
+def build_report(
+    run_dir: str | Path,
+    out_dir: str | Path | None = None,
+    progress_fn: ProgressFn | None = None,
+    video: bool = True,
+) -> dict:
+    """Write the report of one run (thesis chapter 5 figures, table and video).
+
+    Args:
+      run_dir: run directory (finished, running or crashed).
+      out_dir: report folder (default ``run_dir/report``); created or overwritten.
+      progress_fn: progress_fn(task, done, total) while it works.
+      video: render the original | evolved MP4 (the slow part without a GPU).
+
+    Returns:
+      {'index': path of index.html, 'out_dir', 'table': rows with raw metrics,
+      'figures': {stem: Figure}, 'files': written paths, 'seconds': wall time}.
+      Raises RunReadError (one line) if run_dir is not a readable run.
+    """
+    t0 = time.monotonic()
+    run = load_run(run_dir)
+    out = Path(out_dir) if out_dir is not None else run.run_dir / "report"
+    prepare_dir(out)
+    cfg = run.config
+    entries, pairs = _run_entries(run)
+    step(progress_fn, "simulate gaits", 0, len(entries))
+    results = simulate_entries(entries, cfg)
+    step(progress_fn, "simulate gaits", len(entries), len(entries))
+    mismatch = reproduction_notes(results)
+    final = results[pairs[-1][1]] if pairs else None
+    final_orig = results[pairs[-1][0]] if pairs else results[0]
+
+    page = Page(out, f"evogait report: {cfg.name}")
+    stages = ", ".join(f"{s.mass_kg:.2f} kg x {s.generations}" for s in cfg.stages)
+    page.text(
+        f"<h1>{html.escape(page.title)}</h1><p>Run directory <code>{html.escape(str(run.run_dir))}"
+        f"</code>: {html.escape(run.status())}.<br>Stages (mass x generations): {stages}; "
+        f"population {cfg.population_size}, {cfg.num_cycles} gait cycles per evaluation, "
+        f"physics step {cfg.sim_dt * 1000:g} ms, start gait <code>{html.escape(cfg.init.gait)}"
+        f"</code> ({run.original.period_s:.2f} s per cycle).</p>"
+    )
+    for note in run.notes:
+        page.text(f"<p><em>Note: {html.escape(note)}</em></p>")
+    if mismatch:
+        page.text(
+            "<p><strong>Warning: the re-simulated gaits do not reproduce the run's "
+            "logged numbers, so the simulator (model or physics) has changed since the "
+            "run; the figures show the current simulator.</strong> "
+            + html.escape("; ".join(mismatch))
+            + ".</p>"
+        )
+    if final is None:
+        page.text(
+            "<p><strong>No stage has finished and no checkpoint has a best gait yet; "
+            "only the original gait is shown.</strong></p>"
+        )
+
+    if final is not None:
+        page.text(f"<p><strong>{html.escape(headline(final_orig, final))}</strong></p>")
+    num_figs = 9
+    step(progress_fn, "plot figures", 0, num_figs)
+    page.text("<h2>Original vs evolved</h2>")
+    rows = [table_row(r) for r in results]
+    order = [i for pair in pairs for i in pair] or [0]
+    page.table(
+        [rows[i] for i in order],
+        "Each gait re-simulated as the run evaluated it (same cycles, physics step, "
+        "servo speed); original and evolved on the same robot mass. Fitness uses "
+        "the run's weights.",
+    )
+    _copy_gaits(run, out, [e for e in entries if e.kind == "evolved"])
+    page.text(
+        "<p>Gait files: "
+        + " ".join(
+            f'<a href="gaits/{html.escape(n)}">{html.escape(n)}</a>'
+            for n in sorted(p.name for p in (out / "gaits").iterdir())
+        )
+        + "</p>"
+    )
+
+    panels = [("original", run.original)]
+    if final is not None:
+        panels.append((f"evolved: {final.entry.label}", final.entry.gait))
+    page.figure(
+        "gait",
+        plots.plot_gaits(panels, "Gait: servo angle over one cycle"),
+        "Servo angle of each gait motor over one cycle; opposing motors of the two "
+        "legs share a colour, right solid, left dashed (thesis figs. 3.4, 5.15).",
+    )
+    step(progress_fn, "plot figures", 1, num_figs)
+    if len(run.bests) > 1:
+        page.figure(
+            "gait_stages",
+            plots.plot_gaits([(b.label, b.gait) for b in run.bests], "Best gait of each stage"),
+            "Best gait of every stage (thesis figs. 5.1-5.4).",
+        )
+    step(progress_fn, "plot figures", 2, num_figs)
+
+    shown = _shown(results, pairs)
+    series = path_series(shown)
+    page.text("<h2>Motion of P</h2>")
+    page.figure(
+        "distance",
+        plots.plot_over_time(series, "distance"),
+        "Straight-line distance of the torso point P from its start (thesis figs. "
+        "5.5, 5.13); a fallen gait's line ends at the fall (x).",
+    )
+    step(progress_fn, "plot figures", 3, num_figs)
+    page.figure(
+        "y_displacement",
+        plots.plot_over_time(series, "y"),
+        "Sideways displacement of P over all cycles (thesis fig. 5.6).",
+    )
+    step(progress_fn, "plot figures", 4, num_figs)
+    page.figure(
+        "z_displacement",
+        plots.plot_over_time(series, "z", max_cycles=Z_CYCLES),
+        f"Vertical displacement of P over the first {Z_CYCLES} cycles, as in the "
+        "thesis (fig. 5.7).",
+    )
+    step(progress_fn, "plot figures", 5, num_figs)
+    page.figure("path", plots.plot_path(series), "Path of P seen from above (start o, fall x).")
+    step(progress_fn, "plot figures", 6, num_figs)
+    if pairs:
+        groups = [
+            f"stage {results[e].entry.stage}\n{results[e].entry.mass_kg:.2f} kg" for _, e in pairs
+        ]
+        page.figure(
+            "distance_abs",
+            plots.plot_bars(
+                groups,
+                bar_values([(results[o], results[e]) for o, e in pairs]),
+                "Distance and ABS: original vs best of each stage",
+            ),
+            "Distance (eq. 2.4) and accumulative backwards sway (eq. 4.3) of the "
+            "original and the evolved gait at each stage's mass (thesis figs. 5.9, "
+            "5.10, 5.14).",
+        )
+    step(progress_fn, "plot figures", 7, num_figs)
+
+    page.text("<h2>Evolution</h2>")
+    if run.rows:
+        page.figure(
+            "fitness",
+            plots.plot_fitness(run.rows),
+            "Best, mean and worst fitness of each generation; dotted lines mark the "
+            "start of each stage (its robot mass).",
+        )
+        page.figure(
+            "progress",
+            plots.plot_progress(run.rows, cfg.population_size),
+            "Distance and ABS of each generation's best individual, and how many individuals fell.",
+        )
+    else:
+        page.text("<p>No generation has been logged yet.</p>")
+    step(progress_fn, "plot figures", num_figs, num_figs)
+
+    page.text("<h2>Video</h2>")
+    if video:
+        page.text(_video_section(out, final_orig, final, progress_fn, page))
+    else:
+        page.text("<p>Video not rendered (<code>--no-video</code>).</p>")
+
+    data = {
+        "run_dir": str(run.run_dir),
+        "status": run.status(),
+        "table": rows,
+        "z_cycles": Z_CYCLES,
+        "reproduction_notes": mismatch,
+    }
+    (out / "data.json").write_text(json.dumps(data, indent=1, allow_nan=False))
+    index = page.write()
+    return {
+        "index": index,
+        "out_dir": out,
+        "table": rows,
+        "figures": page.figures,
+        "files": page.files,
+        "seconds": time.monotonic() - t0,
+        "reproduction_notes": mismatch,
+    }
+
+
+def headline(original: GaitResult, evolved: GaitResult) -> str:
+    """One sentence: how far each gait got on the evolved gait's robot, and whether it fell."""
+
+    def how(r: GaitResult) -> str:
+        m = r.metrics
+        fell = f", then falls at {m['time_to_fall_s']:.1f} s" if m["fell"] else " without falling"
+        return f"{m['distance_m']:.3f} m (ABS {m['abs_m']:.3f} m){fell}"
+
+    return (
+        f"On the {evolved.entry.mass_kg:.2f} kg robot, over {evolved.traj.num_cycles} "
+        f"cycles, the evolved gait walks {how(evolved)}; the original walks {how(original)}."
+    )
+
+
+def _shown(results: Sequence[GaitResult], pairs) -> list[GaitResult]:
+    """Time plots: the original at the first and the last mass, and every best."""
+    if not pairs:
+        return list(results)
+    origs = sorted({o for o, _ in pairs})
+    keep = [origs[0]] + ([origs[-1]] if origs[-1] != origs[0] else [])
+    return [results[i] for i in keep] + [results[e] for _, e in pairs]
+
+
+def _video_section(
+    out: Path,
+    original: GaitResult,
+    final: GaitResult | None,
+    progress_fn: ProgressFn | None,
+    page: Page,
+) -> str:
+    from evogait.robot.build import build_model
+    from evogait.viz import video as vid
+
+    clips = []
+    for r, name in ((original, "original gait"), (final, "evolved gait")):
+        if r is None:
+            continue
+        model = build_model(r.robot)
+        clips.append(
+            vid.clip_of(
+                model, r.traj, f"{name}, {r.entry.mass_kg:.2f} kg", r.metrics["time_to_fall_s"]
+            )
+        )
+    info = vid.write_video(out / "video.mp4", clips, progress_fn=progress_fn)
+    page.files.append(out / "video.mp4")
+    what = (
+        "the original (left) and the evolved gait (right)"
+        if len(clips) == 2
+        else "the original gait"
+    )
+    return (
+        f'<figure><video controls preload="metadata" src="video.mp4" width="{info["width"]}">'
+        f'<a href="video.mp4">video.mp4</a></video><figcaption>{html.escape(what)} on the '
+        f"{clips[-1].title.split(', ')[-1]} robot, real time, {info['fps']} fps, "
+        f"{info['duration_s']:.1f} s; the camera follows the robot. A clip that ends early "
+        "(fall) holds its last frame.</figcaption></figure>"
+    )
+
+
+__all__ = ["TABLE_COLUMNS", "build_comparison", "build_report", "format_cell", "headline"]

@@ -1,0 +1,320 @@
+"""Read a run directory (finished, running or crashed) and re-simulate its gaits.
+
+Everything here works from the files alone: ``config.json``, ``metrics.jsonl``,
+``best_stage<k>.json`` / ``best.json`` and, for a stage still in progress, the latest
+checkpoint. Re-simulating a gait with the run's own scenario reproduces the rollout the
+run evaluated exactly (evaluation is deterministic), so the numbers shown are the
+numbers the run saw.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evogait.evolve.config import RunConfig
+from evogait.gait import Gait, GaitFileError, load_gait, original_gait
+from evogait.robot.params import RobotParams
+from evogait.sim.trajectory import Trajectory
+
+_STAGE_FILE = re.compile(r"^best_stage(\d+)\.json$")
+
+
+class RunReadError(ValueError):
+    """A run directory or gait that cannot be read; the message is one line."""
+
+
+@dataclass(frozen=True)
+class GaitEntry:
+    """One gait to show, and the robot it is shown on."""
+
+    label: str
+    """Legend / table label, e.g. 'original, 1.70 kg' or 'stage 2 best, 1.30 kg'."""
+    kind: str
+    """'original' or 'evolved'."""
+    gait: Gait
+    mass_kg: float
+    """Robot mass it is simulated with in kg."""
+    stage: int | None = None
+    """1-based stage of an evolved gait (None for the original)."""
+    generation: int | None = None
+    """Generation (within its stage) it was found in."""
+    source: str = ""
+    """Where it came from: a file name in the run directory, 'built-in', or a checkpoint."""
+    logged: dict | None = None
+    """The metrics the run logged for it (gait-file meta or checkpoint), if any."""
+
+
+@dataclass(frozen=True)
+class RunData:
+    """What a run directory holds, read without running anything."""
+
+    run_dir: Path
+    config: RunConfig
+    rows: list[dict]
+    """metrics.jsonl, one dict per generation, in order (unreadable lines skipped)."""
+    original: Gait
+    """The run's start gait (the thesis' original gait unless init.gait names another)."""
+    bests: list[GaitEntry]
+    """Best gait of every finished stage, then the best so far of an unfinished stage."""
+    num_generations: int
+    """Generations the config asks for, all stages together."""
+    notes: list[str] = field(default_factory=list)
+    """Anything odd found while reading (skipped log lines, corrupt checkpoint)."""
+
+    @property
+    def finished(self) -> bool:
+        return len(self.rows) >= self.num_generations and (self.run_dir / "best.json").is_file()
+
+    @property
+    def final(self) -> GaitEntry | None:
+        """The run's result: best.json, else the newest stage best or best so far."""
+        return self.bests[-1] if self.bests else None
+
+    @property
+    def label(self) -> str:
+        return self.config.name
+
+    def status(self) -> str:
+        """One line: finished, or how far an unfinished (running or crashed) run got."""
+        done, total = len(self.rows), self.num_generations
+        if self.finished:
+            return f"finished: {done} of {total} generations"
+        if done == 0:
+            return f"not started: 0 of {total} generations logged"
+        last = self.rows[-1]
+        return (
+            f"unfinished (running or stopped): {done} of {total} generations logged, "
+            f"last: stage {last['stage']} generation {last['generation']}"
+        )
+
+
+def original_entry(run: RunData, mass_kg: float) -> GaitEntry:
+    """The run's start gait on a robot of ``mass_kg``."""
+    return GaitEntry(
+        f"original, {mass_kg:.2f} kg",
+        "original",
+        run.original,
+        mass_kg,
+        None,
+        None,
+        run.config.init.gait,
+    )
+
+
+def load_run(run_dir: str | Path) -> RunData:
+    """Read a run directory.
+
+    Args:
+      run_dir: directory made by ``evogait evolve``.
+
+    Returns:
+      RunData. Raises RunReadError (one line) if it is not a readable run directory.
+    """
+    from evogait.evolve.runner import RunDirError, load_run_config
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise RunReadError(f"{run_dir}: no such run directory")
+    try:
+        cfg = load_run_config(run_dir)
+    except RunDirError as exc:
+        raise RunReadError(str(exc)) from None
+    notes: list[str] = []
+    rows = _read_rows(run_dir / "metrics.jsonl", notes)
+    template: Gait
+    if cfg.init.gait == "original":
+        template = original_gait(seconds_per_phase=cfg.init.seconds_per_phase)
+    else:
+        try:
+            template = load_gait(cfg.init.gait)
+        except GaitFileError as exc:
+            raise RunReadError(f"{run_dir}: start gait: {exc}") from None
+    bests = _stage_bests(run_dir, cfg, notes)
+    current = _current_best(run_dir, cfg, template, len(bests), notes)
+    if current is not None:
+        bests.append(current)
+    total = sum(st.generations for st in cfg.stages)
+    return RunData(run_dir, cfg, rows, template, bests, total, notes)
+
+
+def _read_rows(path: Path, notes: list[str]) -> list[dict]:
+    if not path.is_file():
+        return []
+    rows, bad = [], 0
+    for line in path.read_text().splitlines():
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            bad += 1  # e.g. a line cut short by a crash
+            continue
+        if isinstance(row, dict) and {"stage", "generation"} <= set(row):
+            rows.append(row)
+        else:
+            bad += 1
+    if bad:
+        notes.append(f"metrics.jsonl: skipped {bad} unreadable line(s)")
+    return rows
+
+
+def _stage_bests(run_dir: Path, cfg: RunConfig, notes: list[str]) -> list[GaitEntry]:
+    found = sorted(
+        (int(m.group(1)), p) for p in run_dir.iterdir() if (m := _STAGE_FILE.match(p.name))
+    )
+    out: list[GaitEntry] = []
+    for k, path in found:
+        if k != len(out) + 1 or k > len(cfg.stages):
+            notes.append(f"{path.name}: ignored (stages must be 1, 2, ... in order)")
+            break
+        try:
+            gait = load_gait(path)
+            meta = json.loads(path.read_text()).get("meta") or {}
+        except (GaitFileError, json.JSONDecodeError, OSError) as exc:
+            notes.append(f"{path.name}: unreadable ({str(exc)[:120]})")
+            break
+        mass = float(meta.get("mass_kg", cfg.stages[k - 1].mass_kg))
+        out.append(
+            GaitEntry(
+                f"stage {k} best, {mass:.2f} kg",
+                "evolved",
+                gait,
+                mass,
+                k,
+                meta.get("generation"),
+                path.name,
+                meta.get("metrics"),
+            )
+        )
+    return out
+
+
+def _current_best(
+    run_dir: Path, cfg: RunConfig, template: Gait, num_done: int, notes: list[str]
+) -> GaitEntry | None:
+    """Best individual of the latest checkpoint, if it belongs to an unfinished stage."""
+    from evogait.evolve import ga
+    from evogait.evolve.checkpoint import CheckpointError, find_latest, load_checkpoint
+
+    latest = find_latest(run_dir)
+    if latest is None:
+        return None
+    try:
+        state = load_checkpoint(latest)
+    except CheckpointError as exc:
+        notes.append(str(exc))
+        return None
+    stage = int(state["stage"])  # 0-based
+    if stage < num_done:
+        return None  # its stage's best is already in best_stage<k>.json
+    fit = np.asarray(state["fitness"], dtype=float)
+    if not np.isfinite(fit).any():
+        return None
+    i = int(np.argmax(np.where(np.isfinite(fit), fit, -np.inf)))
+    mass = cfg.stages[stage].mass_kg
+    gen = int(state["generation"])
+    return GaitEntry(
+        f"stage {stage + 1} best so far (gen {gen}), {mass:.2f} kg",
+        "evolved",
+        ga.gait_of(state["population"][i], template),
+        mass,
+        stage + 1,
+        gen,
+        f"checkpoints/{latest.name}",
+        state["metrics"][i],
+    )
+
+
+@dataclass(frozen=True)
+class GaitResult:
+    """A gait entry with its re-simulated trajectory and metrics."""
+
+    entry: GaitEntry
+    traj: Trajectory
+    metrics: dict
+    """compute_metrics(...) plus cycle_continuity_rad and fitness (under the run's weights)."""
+    fall_index: int | None
+    """Sample index of the fall, or None."""
+    z_fall_m: float
+    """Fall height of P for this mass in m."""
+    robot: RobotParams | None = None
+    """The robot it was simulated with (``build_model(robot)`` is its model)."""
+
+    @property
+    def valid(self) -> slice:
+        """Samples the metrics use: up to and including the fall."""
+        n = self.traj.num_samples
+        return slice(0, n if self.fall_index is None else self.fall_index + 1)
+
+
+def simulate_entries(
+    entries: Sequence[GaitEntry], config: RunConfig, num_threads: int | None = None
+) -> list[GaitResult]:
+    """Re-simulate gaits exactly as the run evaluated them (its cycles, dt, servo speed).
+
+    Args:
+      entries: gaits with their masses.
+      config: the run's config (scenario and fitness weights).
+      num_threads: simulation threads (None = one per core).
+
+    Returns:
+      One GaitResult per entry, in order.
+    """
+    from evogait import units
+    from evogait.evaluate import EvalSpec
+    from evogait.fitness import fitness_of
+    from evogait.metrics import compute_metrics, cycle_continuity, fall_index
+    from evogait.robot import pose
+    from evogait.robot.build import build_model
+    from evogait.sim.rollout import Simulator
+
+    out: list[GaitResult | None] = [None] * len(entries)
+    by_mass: dict[float, list[int]] = {}
+    for i, e in enumerate(entries):
+        by_mass.setdefault(float(e.mass_kg), []).append(i)
+    with Simulator(num_threads) as sim:
+        for mass, idx in by_mass.items():
+            # EvalSpec.scenario is the scenario the runner's evaluators use.
+            sc = EvalSpec.from_config(config, entries[idx[0]].gait).scenario(mass)
+            gaits: list[Any] = [entries[i].gait for i in idx]
+            trajs = sim.run(gaits, sc)
+            z_fall, penalty = pose.fall_limits(build_model(sc.robot))
+            for i, traj in zip(idx, trajs, strict=True):
+                gait = entries[i].gait
+                m = compute_metrics(traj, z_fall, penalty)
+                table = gait.to_matrix(config.num_timestamps).table
+                ids = np.array(gait.motor_ids)
+                m["cycle_continuity_rad"] = cycle_continuity(
+                    units.to_rad(table.T, gait.units, ids).T
+                )
+                f = fitness_of(m, m["cycle_continuity_rad"], config.fitness)
+                m["fitness"] = f if np.isfinite(f) else None
+                out[i] = GaitResult(entries[i], traj, m, fall_index(traj, z_fall), z_fall, sc.robot)
+    return [r for r in out if r is not None]
+
+
+def load_gait_spec(spec: str) -> tuple[Gait, float | None]:
+    """A gait by built-in name or file, and the mass its file's meta names (if any).
+
+    Raises RunReadError (one line) for a bad name or file.
+    """
+    try:
+        gait = load_gait(spec)
+    except GaitFileError as exc:
+        raise RunReadError(str(exc)) from None
+    mass = None
+    path = Path(spec)
+    if path.is_file():
+        try:
+            meta = json.loads(path.read_text()).get("meta") or {}
+            mass = float(meta["mass_kg"]) if "mass_kg" in meta else None
+        except (ValueError, TypeError, AttributeError):
+            mass = None
+    return gait, mass
