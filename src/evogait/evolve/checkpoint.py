@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import os
 import pickle
 import re
-import tempfile
 from pathlib import Path
+
+from evogait.atomic import atomic_write_bytes
 
 FORMAT = "evogait-checkpoint"
 VERSION = 1
@@ -17,30 +16,6 @@ KEEP_LAST = 3
 
 class CheckpointError(ValueError):
     """A checkpoint that cannot be read; the message is one line."""
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write via a temp file in the same folder and os.replace: never a partial file."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
-
-
-def atomic_write_json(path: Path, obj: object) -> None:
-    atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
 
 
 def checkpoint_dir(run_dir: Path) -> Path:

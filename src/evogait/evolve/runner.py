@@ -16,12 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from evogait.atomic import atomic_write_json, atomic_write_text
 from evogait.evaluate import EvalSpec, make_evaluator
 from evogait.evolve import ga
 from evogait.evolve.checkpoint import (
     CheckpointError,
-    atomic_write_json,
-    atomic_write_text,
     find_latest,
     load_checkpoint,
     save_checkpoint,

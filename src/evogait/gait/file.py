@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from evogait.atomic import atomic_write_text
 from evogait.gait.base import Gait
 from evogait.gait.matrix import MatrixGait
 from evogait.units import UNITS, from_rad, servo_range_rad
@@ -237,19 +237,7 @@ def save_gait(
     except (TypeError, ValueError) as error:  # NaN or non-JSON object in meta
         raise GaitFileError(f"{path}: cannot encode gait: {error}") from None
     gait_from_dict(json.loads(text), source=str(path))  # what we write must load
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        # mkstemp creates 0600; keep the old file's mode, else a normal 0644.
-        os.chmod(tmp_name, path.stat().st_mode & 0o777 if path.exists() else 0o644)
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write_text(path, text)
 
 
 def load_gait_file(path: str | os.PathLike[str]) -> Gait:

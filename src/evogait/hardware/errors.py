@@ -14,6 +14,8 @@ from pathlib import Path
 
 import click
 
+from evogait.atomic import atomic_write_text
+
 
 class HardwareError(click.ClickException):
     """Base of every hardware-transfer error; one line, exit status 2."""
@@ -71,18 +73,7 @@ def write_text_atomic(path: str | os.PathLike[str], text: str, force: bool = Fal
         raise OutputExistsError(f"{path} exists; pass --force to overwrite it")
     if not path.parent.is_dir():
         raise HardwareError(f"{path}: folder {path.parent} does not exist")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp_name, 0o644)
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write_text(path, text)
 
 
 def write_tree_atomic(

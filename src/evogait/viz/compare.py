@@ -8,6 +8,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from evogait.atomic import atomic_write_text
 from evogait.viz import plots
 from evogait.viz.page import (
     Z_CYCLES,
@@ -181,7 +182,7 @@ def build_comparison(
         "table": rows,
         "reproduction_notes": mismatch,
     }
-    (out / "data.json").write_text(json.dumps(data, indent=1, allow_nan=False))
+    atomic_write_text(out / "data.json", json.dumps(data, indent=1, allow_nan=False))
     index = page.write()
     return {
         "index": index,

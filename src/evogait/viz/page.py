@@ -10,6 +10,7 @@ import html
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from evogait.atomic import atomic_write_text
 from evogait.viz import plots
 from evogait.viz.rundata import GaitResult
 
@@ -154,7 +155,7 @@ class Page:
     def write(self) -> Path:
         path = self.out / "index.html"
         text = HTML_TEMPLATE.format(title=html.escape(self.title), body="\n".join(self.parts))
-        path.write_text(text)
+        atomic_write_text(path, text)
         return path
 
 

@@ -14,6 +14,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from evogait.atomic import atomic_write_text
 from evogait.viz import plots
 from evogait.viz.compare import build_comparison
 from evogait.viz.page import (
@@ -259,7 +260,7 @@ def build_report(
         "z_cycles": Z_CYCLES,
         "reproduction_notes": mismatch,
     }
-    (out / "data.json").write_text(json.dumps(data, indent=1, allow_nan=False))
+    atomic_write_text(out / "data.json", json.dumps(data, indent=1, allow_nan=False))
     index = page.write()
     return {
         "index": index,
