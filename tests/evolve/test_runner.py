@@ -243,3 +243,12 @@ def test_interrupted_on_threads_resumed_on_processes_equals_uninterrupted(tmp_pa
     assert find_latest(run).name == "s00_g000001.pkl" and not (run / "best.json").exists()
     run_evolution(run, execution={"backend": "processes", "workers": 2})
     _assert_same_run(ref, run)
+
+
+def test_a_config_json_without_every_field_is_refused(tmp_path):
+    run = create_run(cfg_with(), tmp_path / "old")
+    data = json.loads((run / "config.json").read_text())
+    del data["sim_dt"]  # as written by an evogait that had no such field
+    (run / "config.json").write_text(json.dumps(data))
+    with pytest.raises(RunDirError, match="older evogait.*sim_dt"):
+        run_evolution(run)

@@ -60,6 +60,14 @@ def load_run_config(run_dir: Path) -> RunConfig:
         data = json.loads(path.read_text())
     except json.JSONDecodeError:
         raise RunDirError(f"{path}: corrupt config.json") from None
+    # A run's config.json holds every field, so that a later evogait with other defaults
+    # can never silently change how a resumed run evaluates.
+    missing = sorted(set(RunConfig.model_fields) - set(data)) if isinstance(data, dict) else []
+    if missing:
+        raise RunDirError(
+            f"{path}: written by an older evogait (no {', '.join(missing)}); "
+            "resuming it here would not reproduce it"
+        )
     try:
         return parse_config(data, str(path))
     except ConfigError as exc:
