@@ -66,7 +66,7 @@ def load_run_config(run_dir: Path) -> RunConfig:
     if missing:
         raise RunDirError(
             f"{path}: written by an older evogait (no {', '.join(missing)}); "
-            "resuming it here would not reproduce it"
+            "resuming or re-simulating it here would not reproduce it"
         )
     try:
         return parse_config(data, str(path))
