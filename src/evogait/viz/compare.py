@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import html
-import json
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from evogait.atomic import atomic_write_text
 from evogait.viz import plots
 from evogait.viz.page import (
     Z_CYCLES,
@@ -182,13 +180,4 @@ def build_comparison(
         "table": rows,
         "reproduction_notes": mismatch,
     }
-    atomic_write_text(out / "data.json", json.dumps(data, indent=1, allow_nan=False))
-    index = page.write()
-    return {
-        "index": index,
-        "out_dir": out,
-        "table": rows,
-        "figures": page.figures,
-        "files": page.files,
-        "seconds": time.monotonic() - t0,
-    }
+    return page.finish(data, rows, t0)

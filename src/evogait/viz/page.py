@@ -7,6 +7,8 @@ network; its table cells carry ``data-key`` attributes naming the metric they sh
 from __future__ import annotations
 
 import html
+import json
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -157,6 +159,18 @@ class Page:
         text = HTML_TEMPLATE.format(title=html.escape(self.title), body="\n".join(self.parts))
         atomic_write_text(path, text)
         return path
+
+    def finish(self, data: dict, table: list, started: float) -> dict:
+        """Write data.json and index.html; the summary both report kinds return."""
+        atomic_write_text(self.out / "data.json", json.dumps(data, indent=1, allow_nan=False))
+        return {
+            "index": self.write(),
+            "out_dir": self.out,
+            "table": table,
+            "figures": self.figures,
+            "files": self.files,
+            "seconds": time.monotonic() - started,
+        }
 
 
 HTML_TEMPLATE = """<!DOCTYPE html>

@@ -8,13 +8,11 @@ directory alone, so finished, running and crashed runs all get a report.
 from __future__ import annotations
 
 import html
-import json
 import shutil
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from evogait.atomic import atomic_write_text
 from evogait.viz import plots
 from evogait.viz.compare import build_comparison
 from evogait.viz.page import (
@@ -260,17 +258,7 @@ def build_report(
         "z_cycles": Z_CYCLES,
         "reproduction_notes": mismatch,
     }
-    atomic_write_text(out / "data.json", json.dumps(data, indent=1, allow_nan=False))
-    index = page.write()
-    return {
-        "index": index,
-        "out_dir": out,
-        "table": rows,
-        "figures": page.figures,
-        "files": page.files,
-        "seconds": time.monotonic() - t0,
-        "reproduction_notes": mismatch,
-    }
+    return {**page.finish(data, rows, t0), "reproduction_notes": mismatch}
 
 
 def headline(original: GaitResult, evolved: GaitResult) -> str:
