@@ -26,7 +26,7 @@ def test_model_summary_and_xml():
     assert "ID  7  r_hip_yaw" in out.stdout and "zero at 358 ticks" in out.stdout
     xml = run("model", "--mass", "1.3", "--xml")
     model = mujoco.MjModel.from_xml_string(xml.stdout)
-    assert model.nu == 18
+    assert model.nu == 18 * 3  # three actuators per servo (robot.actuators)
     assert model.body_subtreemass[1] == pytest.approx(1.3)
     data = json.loads(run("model", "--json").stdout)
     assert data["total_mass_kg"] == pytest.approx(0.58)

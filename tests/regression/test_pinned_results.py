@@ -22,6 +22,11 @@ from pathlib import Path
 import pytest
 
 from evogait.evolve.rundir import TIMING_KEYS
+from evogait.gait import original_gait
+from evogait.robot.params import FORMULA_SERVO, RobotParams
+from evogait.score import simulate_and_score
+from evogait.sim.rollout import Simulator
+from evogait.sim.scenario import Scenario
 
 DATA = Path(__file__).parent / "data"
 
@@ -43,7 +48,20 @@ def rows(run: Path) -> list[dict]:
     return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in out]
 
 
-@pytest.mark.parametrize("mass, pinned", [("0.58", "sim_058.json"), ("1.7", "sim_170.json")])
+@pytest.mark.parametrize("mass, pinned", [(0.58, "sim_058.json"), (1.7, "sim_170.json")])
+def test_the_formula_servo_reproduces_the_simulation_before_the_measured_servo(mass, pinned):
+    """The 3-actuator servo (issue 11) with the old law's parameters is the old servo."""
+    params = RobotParams(mass_kg=mass, servo=FORMULA_SERVO)
+    with Simulator() as sim:
+        (scored,) = simulate_and_score(sim, [original_gait()], Scenario(robot=params))
+    pin = json.loads((DATA / pinned).read_text())
+    made = {k: v for k, v in scored.metrics.items() if k not in ("fitness", "sim_steps")}
+    assert made == {k: v for k, v in pin.items() if k not in ("gait", "period_s")}
+
+
+@pytest.mark.parametrize(
+    "mass, pinned", [("0.58", "sim_058_servo.json"), ("1.7", "sim_170_servo.json")]
+)
 def test_simulate_json_of_the_original(tmp_path, mass, pinned):
     r = evogait("simulate", "--mass", mass, "--json", cwd=tmp_path)
     assert json.loads(r.stdout) == json.loads((DATA / pinned).read_text())

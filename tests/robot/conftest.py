@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from evogait.robot import pose, robot_of_model
+from evogait.robot.actuators import ctrl_of
 
 
 def _assert_stands(model: mujoco.MjModel, seconds: float = 2.0) -> None:
@@ -15,7 +16,7 @@ def _assert_stands(model: mujoco.MjModel, seconds: float = 2.0) -> None:
     data = mujoco.MjData(model)
     ready = pose.ready_pose_rad(spec)
     data.qpos[:] = pose.place_on_floor(model, ready)
-    data.ctrl[:] = ready
+    data.ctrl[:] = ctrl_of(ready)
     z_fall, _ = pose.fall_limits(model)
     start = data.qpos[:3].copy()
     heights = []

@@ -8,6 +8,7 @@ import pytest
 
 from evogait.gait import original_gait
 from evogait.robot import get_robot, pose
+from evogait.robot.actuators import ACTUATORS_PER_SERVO, ctrl_of
 from evogait.robot.bioloid_a.params import ARM_LINK_MASSES, LEG_LINK_MASSES, TORSO_MASS_KG
 from evogait.robot.bioloid_a_long import PHYSICAL_MASS_KG
 from evogait.robot.build import build_xml
@@ -27,11 +28,11 @@ def test_compiles_and_steps_without_nan():
     model = _model()
     data = mujoco.MjData(model)
     data.qpos[:] = pose.place_on_floor(model, pose.ready_pose_rad(LONG))
-    data.ctrl[:] = pose.ready_pose_rad(LONG)
+    data.ctrl[:] = ctrl_of(pose.ready_pose_rad(LONG))
     for _ in range(100):
         mujoco.mj_step(model, data)
     assert np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()
-    assert model.nu == 18 and model.nq == 7 + 18
+    assert model.nu == 18 * ACTUATORS_PER_SERVO and model.nq == 7 + 18
     assert 'model="bioloid_type_a_long"' in build_xml(RobotParams(name="bioloid-a-long"))
 
 

@@ -8,6 +8,7 @@ import pytest
 
 from evogait import units
 from evogait.robot import pose
+from evogait.robot.actuators import ACTUATORS_PER_SERVO, ctrl_of
 from evogait.robot.bioloid_a import constants as C
 from evogait.robot.build import build_model, build_xml
 from evogait.robot.params import PRESETS_KG, RobotParams, preset
@@ -17,11 +18,11 @@ def test_compiles_and_steps_without_nan():
     model = build_model(RobotParams())
     data = mujoco.MjData(model)
     data.qpos[:] = pose.place_on_floor(model, pose.ready_pose_rad())
-    data.ctrl[:] = pose.ready_pose_rad()
+    data.ctrl[:] = ctrl_of(pose.ready_pose_rad())
     for _ in range(100):
         mujoco.mj_step(model, data)
     assert np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()
-    assert model.nu == 18 and model.nq == 7 + 18
+    assert model.nu == 18 * ACTUATORS_PER_SERVO and model.nq == 7 + 18
 
 
 def test_actuators_in_robotis_id_order():

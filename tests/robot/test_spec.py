@@ -9,6 +9,7 @@ import pytest
 from evogait import units
 from evogait.gait import MatrixGait, gait_from_dict, gait_to_dict, original_gait
 from evogait.robot import DEFAULT_ROBOT, ROBOTS, get_robot, pose, robot_of_model
+from evogait.robot.actuators import ACTUATORS_PER_SERVO, ctrl_of
 from evogait.robot.bioloid_a import constants as C
 from evogait.robot.params import RobotParams, preset
 from evogait.robot.spec import RobotSpec, UnknownRobotError
@@ -20,7 +21,7 @@ def test_every_robot_compiles_steps_and_follows_its_spec(name):
     spec = get_robot(name)
     model = spec.build()
     assert robot_of_model(model) is spec
-    assert model.nu == spec.num_servos
+    assert model.nu == spec.num_servos * ACTUATORS_PER_SERVO
     for i, joint in enumerate(spec.joint_names):
         assert model.actuator(i).name == joint
         assert model.joint(int(model.actuator(i).trnid[0])).name == joint
@@ -30,7 +31,7 @@ def test_every_robot_compiles_steps_and_follows_its_spec(name):
     data = mujoco.MjData(model)
     ready = pose.ready_pose_rad(spec)
     data.qpos[:] = pose.place_on_floor(model, ready)
-    data.ctrl[:] = ready
+    data.ctrl[:] = ctrl_of(ready)
     for _ in range(100):
         mujoco.mj_step(model, data)
     assert np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 
+from dataclasses import replace
+
 import pytest
 
 from evogait.cli import main
 from evogait.errors import InputError
 from evogait.gait import original_gait
-from evogait.robot.params import preset
+from evogait.robot.params import FORMULA_SERVO, preset
 from evogait.robust import RandomiseConfig, robustness, wilson_interval
 from evogait.robust.robustness import outcome
 
@@ -27,10 +29,9 @@ def test_zero_width_ranges_repeat_the_nominal_rollout(zero_ranges):
 
 
 def test_a_gait_that_falls_nominally_survives_nowhere(zero_ranges):
-    # The original gait falls in its second cycle on the 1.7 kg robot.
-    r = robustness(
-        original_gait(), 4, preset("physical"), zero_ranges, num_cycles=2, sensitivity_steps=0
-    )
+    # The original gait falls in its second cycle on the 1.7 kg robot with the formula servo.
+    base = replace(preset("physical"), servo=FORMULA_SERVO)
+    r = robustness(original_gait(), 4, base, zero_ranges, num_cycles=2, sensitivity_steps=0)
     assert r["nominal"]["survived"] is False
     assert r["success_rate"] == 0.0 and r["success_ci95"] == [0.0, pytest.approx(0.4899, abs=1e-4)]
     assert r["speed_m_s"]["median"] == pytest.approx(r["dx_m"]["median"] / r["nominal"]["time_s"])

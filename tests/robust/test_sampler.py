@@ -10,6 +10,7 @@ import pytest
 from evogait.robot.build import build_model
 from evogait.robot.params import RobotParams, preset
 from evogait.robust import PARAMETERS, RandomiseConfig, RangesError, apply, draws, variants
+from evogait.units import RAD_PER_TICK
 
 
 def test_same_key_same_variants_and_trial_t_independent_of_k():
@@ -81,7 +82,12 @@ def test_apply_changes_the_model():
     m = build_model(p)
     assert m.body_subtreemass[1] == pytest.approx(1.87)
     assert m.dof_armature[-1] == pytest.approx(0.01)
-    assert m.actuator_forcerange[0, 1] == pytest.approx(1.125)
+    # 1.125 N m at 12 V is 1.0406 N m at 11.1 V; the main actuator's clamp leaves room for
+    # the punch and the margin (robot.actuators): S - P + kp * d.
+    s, p32 = 1.125 * 11.1 / 12, 32 / 1023 * 1.125 * 11.1 / 12
+    kp = 9.27 * 0.75 * 11.1 / 12  # measured at slope 64, weaker unit, 11.1 V
+    assert p.servo.max_torque_nm == pytest.approx(s)
+    assert m.actuator_forcerange[0, 1] == pytest.approx(s - p32 + kp * RAD_PER_TICK)
 
 
 def test_a_mass_out_of_bounds_is_one_line():

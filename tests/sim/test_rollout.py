@@ -11,7 +11,7 @@ from evogait.gait import MatrixGait, original_gait
 from evogait.metrics import compute_metrics
 from evogait.robot import pose
 from evogait.robot.build import build_model
-from evogait.robot.params import RobotParams, ServoParams
+from evogait.robot.params import FORMULA_SERVO, RobotParams, ServoParams
 from evogait.sim.rollout import Simulator, simulate
 from evogait.sim.scenario import Scenario
 from evogait.sim.servo import command_profile
@@ -80,8 +80,8 @@ def test_bit_identical_across_threads_and_batches():
 
 
 def test_stopping_at_a_fall_does_not_change_metrics():
-    # The original gait falls on the 1.7 kg robot in its first cycles.
-    sc = Scenario(robot=RobotParams(mass_kg=1.7), num_cycles=2)
+    # The original gait falls on the 1.7 kg robot with the formula servo in its first cycles.
+    sc = Scenario(robot=RobotParams(mass_kg=1.7, servo=FORMULA_SERVO), num_cycles=2)
     z_fall, penalty = pose.fall_limits(build_model(sc.robot))
     (stopped,) = simulate([original_gait()], sc, num_threads=1)
     (full,) = simulate([original_gait()], replace(sc, stop_on_fall=False), num_threads=1)
@@ -107,7 +107,10 @@ def test_speed_limit_slows_the_joints():
     )  # right shoulder pitch swings 400 ticks (2 rad) each second
     (t,) = simulate([gait], Scenario(robot=slow, num_cycles=1, settle_s=0.2), num_threads=1)
     limit = slow.servo.speed_limit_rad_s
-    assert np.abs(t.qvel[:, 0]).max() < 1.3 * limit
+    speed = np.abs(t.qvel[:, 0])
+    # The joint lags the moving command, catches up (a short overshoot) and then follows it.
+    assert speed.max() < 1.5 * limit
+    assert np.median(speed[(t.time_s > 0.3) & (t.time_s < 1.0)]) == pytest.approx(limit, rel=0.05)
     (fast,) = simulate(
         [gait], Scenario(robot=RobotParams(mass_kg=0.58), num_cycles=1), num_threads=1
     )
@@ -115,9 +118,11 @@ def test_speed_limit_slows_the_joints():
 
 
 def test_unstable_physics_is_flagged_not_raised():
-    # A 10 g robot with the stiffest servo setting, no armature and a 10 ms step diverges
-    # (MuJoCo resets it); the caller gets a flagged, truncated result, not an exception.
-    servo = ServoParams(armature_kgm2=0.0, compliance_slope=1, frictionloss_nm=0.0)
+    # A 10 g robot with a servo 20x stiffer than the stiffest slope, no armature and a
+    # 10 ms step diverges (MuJoCo resets it); the caller gets a flagged, truncated result.
+    servo = ServoParams(
+        armature_kgm2=0.0, compliance_slope=2, stiffness_scale=20.0, frictionloss_nm=0.0
+    )
     robot = RobotParams(mass_kg=0.01, sim_dt=0.01, servo=servo)
     bad = Scenario(robot=robot, num_cycles=1, settle_s=0.01, record_dt=0.01, stop_on_fall=False)
     (t,) = simulate([original_gait()], bad, num_threads=1)

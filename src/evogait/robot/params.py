@@ -9,6 +9,7 @@ Lengths in m, masses in kg, angles in rad.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Annotated
 
 import numpy as np
@@ -26,6 +27,10 @@ __all__ = [
     "MassKg",
     "PHYSICAL_MASS_KG",
     "PRESETS_KG",
+    "REFERENCE_VOLTAGE_V",
+    "STIFFNESS_BY_SLOPE_NM_PER_RAD",
+    "Disturbance",
+    "FORMULA_SERVO",
     "RobotParams",
     "ServoParams",
     "check_mass_kg",
@@ -54,41 +59,128 @@ MassKg = Annotated[float, AfterValidator(check_mass_kg)]
 """Total robot mass in kg, checked by ``check_mass_kg`` (a pydantic field type)."""
 
 
+STIFFNESS_BY_SLOPE_NM_PER_RAD = MappingProxyType(
+    {2: 129.0, 4: 74.5, 8: 51.0, 16: 17.0, 32: 17.0, 64: 9.27, 128: 4.43}
+)
+"""Static stiffness of an AX-12 per compliance slope (ticks), beyond the margin, N m/rad.
+
+Slopes 8-128: Jie Tan's Bioloid GP measurement (fact sheet section 5, repo jietan/bioGP,
+one hip servo) [V]; 2 and 4 were not measured: the power law fitted to the five
+measurements, 223 * slope^-0.79 [E]. At the default slope 32 this is 1.9x the
+stall / (slope * rad per tick) estimate (9.2 N m/rad). The bench supply of the
+measurement is not given; it is taken as the 12 V rating [E]."""
+REFERENCE_VOLTAGE_V = 12.0
+"""Supply at which the AX-12's stall torque, no-load speed and stiffness are rated [V]."""
+
+
 @dataclass(frozen=True)
 class ServoParams:
-    """AX-12A servo (fact sheet section 5).
+    """AX-12A servo (fact sheet section 5): a DC motor behind the compliance controller.
 
-    The servo is modelled as a DC motor behind a proportional position loop: output
-    torque = clip(kp * (command - q), +-stall_torque) - (stall_torque / no_load_speed) * dq.
-    The clip is the PWM duty saturating; the velocity term is the motor's back-EMF, which
-    gives the linear torque-speed line from stall_torque at rest to zero at no-load speed.
-    kp is what the compliance slope means: full torque at ``compliance_slope`` ticks from
-    the goal. The command travels toward the goal at the moving speed (0 = no limit).
+    Output torque for a position error e = goal - q (``evogait.sim.servo`` documents how
+    the MJCF actuators realise it):
+
+        tau = 0                                             for |e| <= margin
+        tau = sign(e) * min(punch + kp * (|e| - margin), stall)   beyond it
+        minus the back-EMF (stall / no_load_speed) * dq
+
+    The clip is the PWM duty saturating; the velocity term gives the linear torque-speed
+    line from stall at rest to zero at no-load speed. Torques scale with the supply
+    voltage; the back-EMF damping does not. The controller (the live player, the CM-530
+    program) sends goals every ``control_period_s``, quantised to whole ticks; each
+    reaches the servo ``latency_s`` later and the servo's goal then travels toward it at
+    the moving speed (0 = no limit).
     """
 
     stall_torque_nm: float = 1.5
-    """Stall torque at 12 V [V]."""
+    """Stall torque at the 12 V rating [V]; a unit's own strength (randomised as a scale)."""
     no_load_speed_rad_s: float = 59.0 * 2 * np.pi / 60  # 6.18 rad/s [V]
-    """No-load speed (59 rpm) [V]."""
+    """No-load speed at the 12 V rating (59 rpm) [V]."""
+    supply_voltage_v: float = 11.1
+    """Supply: the Type A's 3-cell LiPo at its nominal 11.1 V [V]; torques and speed
+    scale with it (fact sheet: <= 1.39 N m at 11.1 V) [D]."""
     compliance_slope: int = 32
-    """Compliance slope in ticks (register 28/29, default 32) [V]."""
+    """Compliance slope in ticks (registers 28/29, default 32) [V]; a key of
+    ``STIFFNESS_BY_SLOPE_NM_PER_RAD``."""
+    joint_slopes: tuple[tuple[int, int], ...] = ()
+    """Per servo ID, a slope that overrides ``compliance_slope`` ((id, slope) pairs,
+    e.g. from a RoboPlus page's compliance levels)."""
+    stiffness_scale: float = 1.0
+    """Factor on the measured stiffness (the whole-robot fit scaled gains 0.75-1.08) [V]."""
+    compliance_margin: int = 1
+    """Compliance margin in ticks (registers 26/27, default 1): no torque inside it [V]."""
+    punch: int = 32
+    """Punch register (address 48, default 32): the torque just beyond the margin, in
+    1/1023 of the stall torque [V]."""
     moving_speed: int = 0
     """Moving-speed register (address 32): 0 = as fast as the motor can, else 0.111 rpm/unit."""
+    control_period_s: float = 0.024
+    """Time between goal updates: the rows of the live player and the CM-530 program,
+    three 8 ms ticks of the motion engine (``hardware.plan.DEFAULT_STEP_MS``) [V];
+    0 = a new goal every physics step."""
+    latency_s: float = 0.0174
+    """Delay from a goal being sent to the servo acting on it: the lowest AX-12+
+    actuator latency measured (Smith & Jivraj: 17.4-50.2 ms); the CM-530 writes on the
+    bus directly, so the USB latency (14-20 ms) of a PC does not add [V]/[E]."""
+    quantise_goals: bool = True
+    """Goals are whole ticks (the Goal Position register is an integer) [V]."""
     armature_kgm2: float = 0.005
     """Reflected rotor inertia [E]: a ~8e-8 kg*m^2 cored-motor rotor times the 254:1 gear
-    squared. It also keeps light links with saturated actuators stable (MuJoCo 4)."""
+    squared (Rhoban measured 0.0011 for the XL-320, 0.0117 for the MX-64). It also keeps
+    light links with saturated actuators stable (MuJoCo 4)."""
     frictionloss_nm: float = 0.02
-    """Gear-train dry friction [E]."""
+    """Gear-train dry friction [E] (Tan's model used 0.03 N m)."""
+
+    def __post_init__(self) -> None:
+        for slope in (self.compliance_slope, *(s for _, s in self.joint_slopes)):
+            if slope not in STIFFNESS_BY_SLOPE_NM_PER_RAD:
+                steps = ", ".join(map(str, STIFFNESS_BY_SLOPE_NM_PER_RAD))
+                raise ValueError(f"compliance slope must be one of {steps}, got {slope}")
+
+    @property
+    def voltage_factor(self) -> float:
+        """Supply voltage over the 12 V rating: the factor on every torque and the speed."""
+        return self.supply_voltage_v / REFERENCE_VOLTAGE_V
+
+    @property
+    def max_torque_nm(self) -> float:
+        """Stall torque at the supply voltage: the most the servo delivers."""
+        return self.stall_torque_nm * self.voltage_factor
+
+    @property
+    def punch_nm(self) -> float:
+        """Torque just beyond the compliance margin."""
+        return min(self.punch / 1023.0, 1.0) * self.max_torque_nm
+
+    def slope_of(self, servo_id: int) -> int:
+        """Compliance slope of servo ``servo_id`` (its override, else the default)."""
+        return dict(self.joint_slopes).get(int(servo_id), self.compliance_slope)
+
+    def kp_of(self, servo_id: int) -> float:
+        """Stiffness beyond the margin of servo ``servo_id`` at the supply voltage, N m/rad."""
+        measured = STIFFNESS_BY_SLOPE_NM_PER_RAD[self.slope_of(servo_id)]
+        strength = self.stall_torque_nm / ServoParams.stall_torque_nm
+        return measured * self.stiffness_scale * strength * self.voltage_factor
 
     @property
     def kp_nm_per_rad(self) -> float:
-        """Position gain: stall torque reached at ``compliance_slope`` ticks of error."""
-        return self.stall_torque_nm / (self.compliance_slope * RAD_PER_TICK)
+        """Stiffness at the default compliance slope (``kp_of`` a servo without override)."""
+        return self.kp_of(-1)
 
     @property
     def damping_nms_per_rad(self) -> float:
-        """Back-EMF damping: stall torque over no-load speed."""
+        """Back-EMF damping: stall torque over no-load speed (the voltage cancels)."""
         return self.stall_torque_nm / self.no_load_speed_rad_s
+
+    @property
+    def no_load_speed_at_supply_rad_s(self) -> float:
+        """No-load speed at the supply voltage."""
+        return self.no_load_speed_rad_s * self.voltage_factor
+
+    @property
+    def margin_rad(self) -> float:
+        """Compliance margin in rad."""
+        return self.compliance_margin * RAD_PER_TICK
 
     @property
     def speed_limit_rad_s(self) -> float:
@@ -96,6 +188,40 @@ class ServoParams:
         if self.moving_speed == 0:
             return float("inf")
         return self.moving_speed * 0.111 * 2 * np.pi / 60
+
+
+FORMULA_SERVO = ServoParams(
+    supply_voltage_v=REFERENCE_VOLTAGE_V,
+    stiffness_scale=1.5 / (32 * RAD_PER_TICK) / STIFFNESS_BY_SLOPE_NM_PER_RAD[32],
+    compliance_margin=0,
+    punch=0,
+    control_period_s=0.0,
+    latency_s=0.0,
+    quantise_goals=False,
+)
+"""The servo model before the measurements (evogait <= issue 10): kp = stall / (32 ticks),
+12 V, no margin or punch, goals continuous and immediate. It reproduces those results
+(benchmarks/original_gait.py --ablation; tests/regression)."""
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Noise a random variant meets: on the pose it starts in and on every goal sent.
+
+    Both are drawn from ``default_rng(seed)``, so a variant is reproducible as a value.
+    """
+
+    init_pose_noise_rad: float = 0.0
+    """Each joint starts up to this far (uniform) from the gait's first pose."""
+    goal_noise_rad: float = 0.0
+    """Standard deviation of Gaussian noise on every goal the controller sends (before
+    it is quantised to ticks)."""
+    seed: int = 0
+    """Seed of the noise."""
+
+    @property
+    def active(self) -> bool:
+        return self.init_pose_noise_rad > 0 or self.goal_noise_rad > 0
 
 
 @dataclass(frozen=True)
@@ -119,11 +245,32 @@ class RobotParams:
     (Spearman 0.974-0.996 on the light and heavy model, as close as a 1e-4 friction
     change at 1 ms: 0.978-0.999); 4 ms falls to 0.919 (benchmarks/timestep_study.py)."""
 
+    torso_com_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Shift of the torso's centre of mass (battery, CM-530) from its estimate, m. The
+    one whole-robot identification found the CoM offset the parameter that mattered
+    most (fact sheet section 5); the estimate itself is [E]."""
+    floor_tilt_rad: tuple[float, float] = (0.0, 0.0)
+    """Floor slope about x (roll: to the robot's left side down) and y (pitch: positive
+    = downhill ahead), realised by tilting gravity."""
+    disturbance: Disturbance = field(default_factory=lambda: Disturbance())
+    """Noise on the initial pose and on every servo goal (none by default)."""
     name: str = "bioloid-a"
     """Robot in the ``evogait.robot.ROBOTS`` registry (``--robot``)."""
 
     def __post_init__(self) -> None:
         self.spec  # noqa: B018 -- an unknown robot name fails here, in one line
+
+    @property
+    def gravity(self) -> tuple[float, float, float]:
+        """Gravity in the world frame, m/s^2: straight down, tilted by ``floor_tilt_rad``."""
+        roll, pitch = self.floor_tilt_rad
+        g = 9.81
+        # Down (0, 0, -g) rotated by the tilt: pitch > 0 pulls forward (+x), roll > 0 left (+y).
+        return (
+            g * np.sin(pitch) * np.cos(roll),
+            g * np.sin(roll),
+            -g * np.cos(pitch) * np.cos(roll),
+        )
 
     @property
     def spec(self) -> RobotSpec:

@@ -2,14 +2,18 @@
 
 The whole batch advances in chunks of ``Scenario.chunk_s``; between chunks, candidates
 that fell (or went numerically unstable) leave the batch, the rest continue from their
-exact state. Per candidate the controls are open loop: the gait's goal angles at every
-physics step, passed through the AX-12 moving-speed limit (``servo.command_profile``).
+exact state. Per candidate the controls are open loop: the goals the controller sends
+(``servo.GoalSchedule``: control period, latency, ticks, noise), passed through the
+AX-12 moving-speed limit (``servo.command_profile``) to the servo actuators
+(``robot.actuators``). A gait that sets its own compliance slopes per servo plays on a
+robot with those slopes.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Protocol
 
 import mujoco
@@ -17,10 +21,12 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from evogait.robot import get_robot, pose
+from evogait.robot.actuators import ctrl_of
 from evogait.robot.build import build_model
+from evogait.robot.params import RobotParams
 from evogait.robot.spec import RobotSpec
 from evogait.sim.scenario import Scenario
-from evogait.sim.servo import command_profile
+from evogait.sim.servo import GoalSchedule, command_profile
 from evogait.sim.trajectory import Trajectory
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -123,8 +129,19 @@ class Simulator:
         robot = scenario.robot.spec
         gaits = list(gaits)
         _check_robot(gaits, robot)
-        model = build_model(scenario.robot)
-        return _simulate(model, robot, self._pool, self._data_for(model), gaits, scenario)
+        groups: dict[RobotParams, list[int]] = {}
+        for i, gait in enumerate(gaits):
+            groups.setdefault(_robot_for(gait, scenario.robot), []).append(i)
+        out: list[Trajectory | None] = [None] * len(gaits)
+        for params, idx in groups.items():
+            model = build_model(params)
+            sc = replace(scenario, robot=params)
+            trajs = _simulate(
+                model, robot, self._pool, self._data_for(model), [gaits[i] for i in idx], sc
+            )
+            for i, traj in zip(idx, trajs, strict=True):
+                out[i] = traj
+        return out  # type: ignore[return-value]
 
 
 def simulate(
@@ -133,6 +150,15 @@ def simulate(
     """One-off convenience wrapper around ``Simulator.run``."""
     with Simulator(num_threads) as sim:
         return sim.run(gaits, scenario or Scenario())
+
+
+def _robot_for(gait: GaitLike, params: RobotParams) -> RobotParams:
+    """``params`` with the gait's own compliance slopes per servo ID, if it has any."""
+    slopes = getattr(gait, "compliance", None)
+    if not slopes:
+        return params
+    joint = tuple(sorted((int(i), int(v)) for i, v in dict(slopes).items()))
+    return replace(params, servo=replace(params.servo, joint_slopes=joint))
 
 
 def _check_robot(gaits: Sequence[GaitLike], robot: RobotSpec) -> None:
@@ -146,14 +172,27 @@ def _check_robot(gaits: Sequence[GaitLike], robot: RobotSpec) -> None:
 
 
 def initial_states(
-    model: mujoco.MjModel, gaits: Sequence[GaitLike], robot: RobotSpec | None = None
+    model: mujoco.MjModel,
+    gaits: Sequence[GaitLike],
+    robot: RobotSpec | None = None,
+    params: RobotParams | None = None,
 ) -> np.ndarray:
-    """(nbatch, nstate) full-physics states: each gait's first pose standing on the floor."""
+    """(nbatch, nstate) full-physics states: each gait's first pose standing on the floor.
+
+    With ``params.disturbance.init_pose_noise_rad`` > 0 every joint starts off that pose
+    by a uniform draw of ``default_rng([seed, 0])`` (the same for every gait of a batch).
+    """
     data = mujoco.MjData(model)
     out = np.empty((len(gaits), mujoco.mj_stateSize(model, _STATE_SPEC)))
+    noise = 0.0
+    if params is not None and params.disturbance.init_pose_noise_rad > 0:
+        d = params.disturbance
+        rng = np.random.default_rng([int(d.seed), 0])
+        noise = rng.uniform(-d.init_pose_noise_rad, d.init_pose_noise_rad, params.spec.num_servos)
     for i, gait in enumerate(gaits):
         mujoco.mj_resetData(model, data)
-        data.qpos[:] = pose.place_on_floor(model, gait.joint_targets(np.zeros(1))[0], robot)
+        first = gait.joint_targets(np.zeros(1))[0] + noise
+        data.qpos[:] = pose.place_on_floor(model, first, robot)
         mujoco.mj_getState(model, data, out[i], _STATE_SPEC)
     return out
 
@@ -181,10 +220,15 @@ def _simulate(
     z_fall, _ = pose.fall_limits(model, robot)
     speed = sc.robot.servo.speed_limit_rad_s
     layout = _SensorLayout(model, robot)
+    num_servos = robot.num_servos
 
-    state = initial_states(model, gaits, robot)
+    state = initial_states(model, gaits, robot, sc.robot)
     qidx = pose.qpos_index(model, robot)
     command = state[:, 1 + qidx].copy()  # speed-limited command starts at the initial pose
+    schedules = [
+        GoalSchedule(g, sc.robot, -settle_steps * dt, gait_steps[i] * dt)
+        for i, g in enumerate(gaits)
+    ]
     records: list[list[np.ndarray]] = [[] for _ in range(nb)]
     targets: list[list[np.ndarray]] = [[] for _ in range(nb)]
     active = np.ones(nb, dtype=bool)
@@ -196,13 +240,20 @@ def _simulate(
         ids = np.flatnonzero(active)
         n = int(min(chunk, (total_steps[ids] - j0).max()))
         steps = j0 + np.arange(n)
-        goal = np.empty((len(ids), n, model.nu))
+        goal = np.empty((len(ids), n, num_servos))
+        sent = np.empty_like(goal)
         for row, i in enumerate(ids):
             t_gait = (np.minimum(steps, total_steps[i] - 1) - settle_steps) * dt
             goal[row] = gaits[i].joint_targets(np.maximum(t_gait, 0.0))
-        ctrl, command[ids] = command_profile(goal, command[ids], speed, dt)
+            sent[row] = schedules[i].goals(t_gait)
+        cmd, command[ids] = command_profile(sent, command[ids], speed, dt)
         out_state, sensordata = pool.rollout(
-            model, datas, state[ids], ctrl, nstep=n, control_spec=mujoco.mjtState.mjSTATE_CTRL.value
+            model,
+            datas,
+            state[ids],
+            ctrl_of(cmd),
+            nstep=n,
+            control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
         )
         sim_steps[ids] += n
         for row, i in enumerate(ids):

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from evogait import units
+from evogait.robot.actuators import create_actuators
 from evogait.robot.bioloid_a.params import (
     ARM_LINK_MASSES,
     THIGH_LENGTH_M,
@@ -81,10 +82,11 @@ def create_torso(p: RobotParams) -> str:
     """Torso geoms, inertia and the tracked point P (thesis fig. 4.2) at the frame origin."""
     spec = p.spec
     m = TORSO_MASS_KG * p.mass_scale
+    # Battery and CM-530 sit low in the torso; 4 servos at shoulder and hip level.
+    com = np.add((-0.005, 0.0, -0.025), p.torso_com_offset_m)
     return "\n".join(
         [
-            # Battery and CM-530 sit low in the torso; 4 servos at shoulder and hip level.
-            _inertial(m, (-0.005, 0.0, -0.025), (0.08, 0.10, 0.12)),
+            _inertial(m, com, (0.08, 0.10, 0.12)),
             _box("torso_upper", (0, 0, -0.005), (0.08, 0.103, 0.0635), _FRAME_RGBA, _UPPER),
             _box("torso_lower", (0, 0, -0.055), (0.065, 0.099, 0.043), _SERVO_RGBA, _UPPER),
             _box(spec.top_geom, (0, 0, 0.035), (0.033, 0.054, 0.044), _FRAME_RGBA, _UPPER),
@@ -174,21 +176,6 @@ def create_leg(p: RobotParams, side: str, leg: LegBuild = TYPE_A) -> str:
 </body>"""
 
 
-def create_actuators(p: RobotParams) -> str:
-    """One position servo per joint, in the spec's servo order (Robotis ID order)."""
-    spec = p.spec
-    sv = p.servo
-    rows = []
-    for sid, name in zip(spec.servo_ids, spec.joint_names, strict=True):
-        lo, hi = units.servo_range_rad(np.array([sid]), robot=spec)
-        rows.append(
-            f'<position name="{name}" joint="{name}" kp="{sv.kp_nm_per_rad:.10g}" '
-            f'ctrlrange="{lo[0]:.10g} {hi[0]:.10g}" forcerange="{-sv.stall_torque_nm:.10g} '
-            f'{sv.stall_torque_nm:.10g}"/>'
-        )
-    return "\n".join(rows)
-
-
 def create_sensors(spec: RobotSpec) -> str:
     """P position, torso orientation, per-foot and whole-robot ground contact, servo forces."""
     floor, torso, p_site = spec.floor_geom, spec.torso_body, spec.tracked_site
@@ -214,7 +201,7 @@ def create_sensors(spec: RobotSpec) -> str:
     for sensor, name in zip(spec.joint_sensors("vel"), spec.joint_names, strict=True):
         rows.append(f'<jointvel name="{sensor}" joint="{name}"/>')
     for sensor, name in zip(spec.joint_sensors("frc"), spec.joint_names, strict=True):
-        rows.append(f'<actuatorfrc name="{sensor}" actuator="{name}"/>')
+        rows.append(f'<jointactuatorfrc name="{sensor}" joint="{name}"/>')
     return "\n".join(rows)
 
 
@@ -228,7 +215,8 @@ def build_xml(params: RobotParams, leg: LegBuild = TYPE_A) -> str:
     # (same metrics to 3 decimals, ~12 % slower per step, measured).
     return f"""<mujoco model="{leg.model_name}">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="{p.sim_dt:.10g}" integrator="Euler" solver="Newton" iterations="50"/>
+  <option timestep="{p.sim_dt:.10g}" integrator="Euler" solver="Newton" iterations="50"
+    gravity="{_v(*p.gravity)}"/>
   <default>
     <joint damping="{sv.damping_nms_per_rad:.10g}" armature="{sv.armature_kgm2:.10g}"
       frictionloss="{sv.frictionloss_nm:.10g}"/>
