@@ -196,7 +196,7 @@ def import_motion(
     motion = read_motion(motion_path, spec)
     first, last = parse_page_range(pages, len(motion.pages))
     calibration = load_calibration(calibration_path, spec, "--robot")
-    gait = motion_to_gait(motion, first, last, calibration, step_ms, interpolation)
+    gait = motion_to_gait(motion, first, last, calibration, step_ms, interpolation, warn)
     check_output(out, force=force)
     names = "+".join(p.name for p in motion.pages[first - 1 : last] if p.name)
     meta = {"source": str(motion_path), "pages": f"{first}-{last}", "interpolation": interpolation}

@@ -42,8 +42,8 @@ def genome_of(gait: Gait, num_timestamps: int) -> np.ndarray:
 
 
 def gait_of(genome: np.ndarray, template: Gait) -> MatrixGait:
-    """Matrix gait in ticks with the template's robot, motors, hold pose (in ticks) and
-    period."""
+    """Matrix gait in ticks with the template's robot, motors, hold pose (in ticks),
+    period and compliance slopes."""
     ids, robot = np.array(sorted(template.hold)), template.spec
     hold = {}
     if ids.size:
@@ -58,6 +58,7 @@ def gait_of(genome: np.ndarray, template: Gait) -> MatrixGait:
         period_s=template.period_s,
         hold=hold,
         robot=template.robot,
+        compliance=template.compliance,
     )
 
 

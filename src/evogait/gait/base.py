@@ -4,7 +4,9 @@ A gait drives ``motor_ids`` (by default its robot's ``gait_ids``: the Type A's l
 servos 9-18) through one cycle as the normalised phase s runs over [0, 1); every other
 servo is held at a fixed value (``hold``) or, if not held, at the robot's ready pose
 (Type A: the Robotis walk-ready pose). A gait names its robot (``robot``, default
-``bioloid-a``); IDs are checked against that robot's servos. Each representation
+``bioloid-a``); IDs are checked against that robot's servos. A gait may carry an AX-12
+compliance slope per servo ID (``compliance``, fact sheet section 5; unnamed IDs keep
+the simulator's default). Each representation
 (matrix, polynomial, sinusoid, Fourier; thesis section 3.4) can be sampled to a motors x
 timestamps matrix (thesis eq. 3.3) and fitted from one by least squares, so every gait
 converts to every other form.
@@ -41,6 +43,9 @@ MAX_TIMESTAMPS = 10_000
 """Columns of a matrix gait: 250x the thesis' 40; 18 x 10,000 floats are ~3 MB of JSON."""
 MAX_HARMONICS = (MAX_TIMESTAMPS - 1) // 2
 """Fourier harmonics, and sinusoid oscillations per cycle: the most MAX_TIMESTAMPS resolve."""
+COMPLIANCE_SLOPES = (2, 4, 8, 16, 32, 64, 128)
+"""The AX-12's seven compliance-slope steps in ticks (fact sheet section 5); RoboPlus
+level L (1..7) is slope 2**L, 5 -> 32 being the servo's default."""
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -88,6 +93,10 @@ class Gait(ABC):
     """Fixed value (in ``units``) per non-driven ID; others sit at the ready pose."""
     robot: str = DEFAULT_ROBOT
     """Name of the robot (``evogait.robot.ROBOTS``) whose servo IDs the gait uses."""
+    compliance: Mapping[int, int] | None = None
+    """AX-12 compliance slope in ticks (one of ``COMPLIANCE_SLOPES``) per servo ID of the
+    robot, driven, held or at the ready pose; IDs not named, or None for all, keep the
+    simulator's default. An empty mapping is stored as None."""
 
     def __post_init__(self) -> None:
         spec = get_robot(self.robot)  # one line naming the choices if unknown
@@ -130,6 +139,7 @@ class Gait(ABC):
         object.__setattr__(self, "motor_ids", ids)
         object.__setattr__(self, "period_s", period_s)
         object.__setattr__(self, "hold", MappingProxyType(dict(sorted(hold.items()))))
+        object.__setattr__(self, "compliance", _as_compliance(self.compliance, spec))
 
     # ------------------------------------------------------------------ evaluation
     @property
@@ -266,6 +276,7 @@ class Gait(ABC):
         period_s: float = 1.0,
         hold: Mapping[int, float] | None = None,
         robot: str = DEFAULT_ROBOT,
+        compliance: Mapping[int, int] | None = None,
     ) -> Self:
         """Build a gait from ``to_params`` output plus the common fields.
 
@@ -277,6 +288,7 @@ class Gait(ABC):
           period_s: seconds per cycle.
           hold: fixed value per non-driven ID, in ``units``.
           robot: name of the gait's robot.
+          compliance: AX-12 compliance slope per servo ID; None = simulator default.
 
         Returns:
           The gait. Raises ValueError naming the offending key on bad input.
@@ -296,6 +308,7 @@ class Gait(ABC):
             period_s=period_s,
             hold=dict(hold or {}),
             robot=robot,
+            compliance=None if compliance is None else dict(compliance),
         )
 
     def with_period(self, period_s: float) -> Self:
@@ -310,6 +323,7 @@ class Gait(ABC):
             "period_s": self.period_s,
             "hold": dict(self.hold),
             "robot": self.robot,
+            "compliance": None if self.compliance is None else dict(self.compliance),
         }
 
     # ----------------------------------------------------- identity and pickling
@@ -323,6 +337,7 @@ class Gait(ABC):
             tuple(self.hold.items()),
             params,
             self.robot,
+            None if self.compliance is None else tuple(self.compliance.items()),
         )
 
     def __eq__(self, other: object) -> bool:
@@ -338,6 +353,8 @@ class Gait(ABC):
         # again (a MappingProxyType cannot be pickled directly).
         fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         fields["hold"] = dict(self.hold)
+        if self.compliance is not None:
+            fields["compliance"] = dict(self.compliance)
         return (_rebuild, (type(self), fields))
 
 
@@ -388,6 +405,32 @@ def _as_id(value: Any, what: str, robot: RobotSpec) -> int:
     if not robot.has_servo(motor_id):
         raise ValueError(f"{what}: servo ID {short_repr(motor_id)} is outside {robot.id_text}")
     return motor_id
+
+
+def _as_compliance(value: Any, robot: RobotSpec) -> Mapping[int, int] | None:
+    """A read-only {servo ID: compliance slope} sorted by ID, or None (also for {})."""
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        raise ValueError(
+            f"compliance must be a mapping of servo ID to slope, got {type(value).__name__}"
+        )
+    if len(value) > robot.num_servos:  # before any per-item work
+        raise ValueError(
+            f"compliance names {len(value)} servos; the robot has {robot.num_servos} "
+            f"(IDs {robot.id_text})"
+        )
+    slopes: dict[int, int] = {}
+    for key, slope in dict(value).items():
+        motor_id = _as_id(key, "compliance", robot)
+        slope = _as_int(slope, f"compliance[{motor_id}]")
+        if slope not in COMPLIANCE_SLOPES:
+            raise ValueError(
+                f"compliance[{motor_id}] is {short_repr(slope)}, not an AX-12 compliance "
+                f"slope ({', '.join(map(str, COMPLIANCE_SLOPES))} ticks)"
+            )
+        slopes[motor_id] = slope
+    return MappingProxyType(dict(sorted(slopes.items()))) if slopes else None
 
 
 def _as_count(value: Any, what: str, minimum: int = 1, maximum: int | None = None) -> int:

@@ -11,10 +11,13 @@ Format (``format_version`` 1)::
 ``name`` and ``meta`` are optional; every other key is required and no others are
 allowed. ``meta.robot``, when present, names the gait's robot (``evogait.robot.ROBOTS``;
 absent = ``bioloid-a``, so older files load unchanged); saving writes it only for other
-robots. NaN and Infinity are rejected anywhere, and every target must lie within the
-servo range (the robot's tick limits, ticks 0..1023 on the Bioloids), checked on
-``num_phases`` phases for function gaits and on every timestamp for matrix gaits (NaN
-targets from overflowing parameters included).
+robots. ``meta.compliance``, when present, holds the gait's AX-12 compliance slopes as
+``{"<servo ID>": slope}`` (``Gait.compliance``; absent = the simulator's default for
+every servo); saving writes the gait's own and nothing else under that key. NaN and
+Infinity are rejected anywhere, and every target must lie within the servo range (the
+robot's tick limits, ticks 0..1023 on the Bioloids), checked on ``num_phases`` phases
+for function gaits and on every timestamp for matrix gaits (NaN targets from
+overflowing parameters included).
 Files over ``MAX_FILE_BYTES``, nested deeper than ``MAX_DEPTH`` or holding more than
 ``MAX_NODES`` values are refused before any per-value work. Saving writes a temporary
 file in the target folder and renames it over the target (``os.replace``), so a failed
@@ -75,7 +78,8 @@ def gait_to_dict(
       gait: any registered gait.
       name: optional human-readable name.
       meta: optional free-form JSON-serialisable metadata; its "robot" key is set to
-        the gait's robot when that is not the default.
+        the gait's robot when that is not the default, its "compliance" key to the
+        gait's compliance slopes (and dropped when the gait has none).
 
     Returns:
       dict in the gait-file format (not yet validated; see save_gait).
@@ -96,6 +100,10 @@ def gait_to_dict(
     )
     if gait.robot != DEFAULT_ROBOT:
         meta = {**(meta or {}), "robot": gait.robot}
+    if gait.compliance is not None:
+        meta = {**(meta or {}), "compliance": {str(k): v for k, v in gait.compliance.items()}}
+    elif meta is not None and "compliance" in meta:  # the file's slopes are the gait's
+        meta = {k: v for k, v in meta.items() if k != "compliance"}
     if meta is not None:
         document["meta"] = dict(meta)
     return document
@@ -171,11 +179,12 @@ def gait_from_dict(document: Any, source: str = "gait document") -> Gait:
             f"meta.robot is {short_repr(robot)}, not a known robot; "
             f"expected one of {', '.join(ROBOTS)}"
         )
+    compliance = _compliance(document.get("meta", {}).get("compliance"), fail)
     if not isinstance(document["params"], dict):
         raise fail(f"params must be an object, got {type(document['params']).__name__}")
     try:
         gait = GAITS[representation].from_params(
-            document["params"], motor_ids, units, period_s, hold_values, robot
+            document["params"], motor_ids, units, period_s, hold_values, robot, compliance
         )
     except (ValueError, TypeError) as error:
         raise fail(str(error).replace("\n", " ")) from None
@@ -183,6 +192,24 @@ def gait_from_dict(document: Any, source: str = "gait document") -> Gait:
     if problem:
         raise fail(problem)
     return gait
+
+
+def _compliance(value: Any, fail: Any) -> dict[int, int] | None:
+    """``meta.compliance`` as {servo ID: slope}; the slopes are checked by Gait."""
+    if value is None:
+        return None
+    if not isinstance(value, dict):
+        raise fail(f"meta.compliance must be an object, got {type(value).__name__}")
+    slopes: dict[int, int] = {}
+    for key, slope in value.items():
+        if not (key.isascii() and key.isdigit() and len(key) <= 2):
+            raise fail(f"meta.compliance key {short_repr(key)} is not a servo ID")
+        if type(slope) is not int:
+            raise fail(f"meta.compliance[{key}] must be an integer slope, got {short_repr(slope)}")
+        if int(key) in slopes:
+            raise fail(f"meta.compliance names servo ID {int(key)} twice")
+        slopes[int(key)] = slope
+    return slopes
 
 
 def servo_range_problem(gait: Gait, num_phases: int = NUM_CHECK_PHASES) -> str | None:

@@ -25,10 +25,20 @@ gait's period is the loop's duration. Between poses the target is interpolated
 linearly or with a cosine ease (``smooth``); the Robotis engine's own acceleration
 profile ("ctrl inertial force") is not modelled.
 
+Compliance (import): each page's ``compliance`` level L of an enabled servo becomes the
+gait's compliance slope 2**L ticks (fact sheet section 7 [E]: 5 -> 32, the AX-12
+default) for that ID. A level outside 1..7 (slopes 2..128, the AX-12's seven steps) on
+a played page is refused, not clamped: the file then asks for something no AX-12 does.
+When the played pages disagree on an ID (the Robotis walk: 6 on the ankles on its start
+and stop pages, 5 on its loop pages), the ID gets the level in force for the longest
+time of the loop (play and pause times after the speed rate, repeats included; a tie
+goes to the level of the earlier page), and motion_to_gait reports that in one line.
+
 Export writes the gait's timestamps (a matrix gait's own, else ``num_steps`` samples)
 as steps of equal play time, 7 per page, pages chained by their next-page links into a
 loop. Play times are rounded up to 8 ms and the page's speed rate (3 decimals) makes up
-the difference, so the loop keeps the gait's period.
+the difference, so the loop keeps the gait's period. Every page's compliance level of
+an ID is log2 of the gait's slope for it, 5 (slope 32) for IDs without one.
 """
 
 from __future__ import annotations
@@ -37,6 +47,7 @@ import math
 import os
 import re
 import stat
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -61,6 +72,7 @@ STEPS_PER_PAGE = 7
 MAX_PAGES = 255
 TICK_S = 0.008  # the Robotis motion engine's tick
 DEFAULT_COMPLIANCE = 5  # slope 2**5 = 32, the AX-12 default
+COMPLIANCE_LEVELS = range(1, 8)  # slopes 2..128, the AX-12's seven steps
 DEFAULT_INERTIAL_FORCE = 5  # what the Robotis walking pages use
 INTERPOLATIONS = ("linear", "smooth")
 DEFAULT_EXPORT_STEPS = 32
@@ -470,6 +482,54 @@ def sample_keyframes(
     return a + (b - a) * u[:, None]
 
 
+def motion_compliance(
+    motion: MotionFile, first: int, last: int, servo_ids: tuple[int, ...]
+) -> tuple[dict[int, int], str | None]:
+    """Compliance slope per servo ID played by pages first..last (module docstring).
+
+    Args:
+      motion: parsed file.
+      first, last: page range, 1-based inclusive.
+      servo_ids: IDs (= slots) to read, e.g. the robot's enabled servos.
+
+    Returns:
+      ({ID: slope 2**level}, warning): the warning is one line naming the IDs on which
+      the played pages disagree and the level each got, or None if they agree. Raises
+      MotionFileError for a level outside 1..7 on a played page.
+    """
+    played = [
+        (number, page)
+        for number, page in enumerate(motion.pages[first - 1 : last], start=first)
+        if page.repeat > 0 and len(page.poses)
+    ]
+    slopes: dict[int, int] = {}
+    mixed: list[tuple[int, int]] = []  # (ID, level chosen) where the pages disagree
+    for sid in servo_ids:
+        held_s: dict[int, float] = {}  # level -> seconds of the loop, first page first
+        for number, page in played:
+            level = page.compliance[sid]
+            if level not in COMPLIANCE_LEVELS:
+                raise MotionFileError(
+                    f"page {number}: compliance level {level} of ID {sid} is outside "
+                    f"{COMPLIANCE_LEVELS[0]}..{COMPLIANCE_LEVELS[-1]} (AX-12 slopes 2..128)"
+                )
+            seconds = page.repeat * float((page.times_s + page.pauses_s).sum()) / page.speed_rate
+            held_s[level] = held_s.get(level, 0.0) + seconds
+        if not held_s:
+            continue
+        level = max(held_s, key=lambda lv: held_s[lv])  # the earliest of equal times
+        slopes[sid] = 2**level
+        if len(held_s) > 1:
+            mixed.append((sid, level))
+    if not mixed:
+        return slopes, None
+    return slopes, (
+        f"pages {first}-{last} disagree on the compliance of IDs "
+        f"{', '.join(str(sid) for sid, _ in mixed)}; each ID gets the level held longest "
+        f"in the loop: {', '.join(f'ID {sid} level {level}' for sid, level in mixed)}"
+    )
+
+
 def motion_to_gait(
     motion: MotionFile,
     first: int,
@@ -477,13 +537,15 @@ def motion_to_gait(
     calibration: Calibration,
     step_ms: float | None = None,
     interpolation: str = "linear",
+    warn_fn: Callable[[str], None] | None = None,
 ) -> MatrixGait:
     """Turn motion pages into a periodic matrix gait in ax12 (simulator) units.
 
     The gait is for the calibration's robot: the slots of its servo IDs are read, robot
     ticks mapped back to simulated joint angles through the calibration. IDs whose value
     changes become the gait's motors, constant ones are held; IDs disabled in the file's
-    ``enable`` flags keep the ready pose.
+    ``enable`` flags keep the ready pose. Every enabled ID carries the pages' compliance
+    slope (motion_compliance; disabled IDs keep the simulator's default).
 
     Args:
       motion: parsed file.
@@ -492,6 +554,8 @@ def motion_to_gait(
       step_ms: time grid of the gait in ms; None = the keyframes themselves when they
         are equally spaced and have no pauses (linear only), else 8 ms.
       interpolation: "linear" or "smooth".
+      warn_fn: receives the one-line warning when the pages disagree on a compliance
+        level; None = not reported.
 
     Returns:
       A MatrixGait whose period is the loop's duration.
@@ -529,6 +593,9 @@ def motion_to_gait(
     driven = moving or enabled
     hold = {sid: float(column[sid][0]) for sid in enabled if sid not in driven}
     table = np.stack([column[sid] for sid in driven])
+    compliance, mixed = motion_compliance(motion, first, last, tuple(enabled))
+    if mixed and warn_fn is not None:
+        warn_fn(mixed)
     try:
         return MatrixGait(
             table=table,
@@ -537,6 +604,7 @@ def motion_to_gait(
             period_s=total_s,
             hold=hold,
             robot=spec.name,
+            compliance=compliance,
         )
     except ValueError as error:  # a gait the representation refuses
         raise MotionFileError(f"pages {first}-{last}: not a valid gait: {error}") from None
@@ -575,7 +643,8 @@ def motion_export(
     """RoboPlus Motion text for a gait, every goal through ``check_commands``.
 
     Args:
-      gait: the gait; a MatrixGait keeps its own timestamps.
+      gait: the gait; a MatrixGait keeps its own timestamps. Its compliance slopes
+        become each page's levels (log2 of the slope; 5 for IDs without one).
       calibration: of the gait's robot (another robot's is refused): maps joint angles
         to robot ticks and holds the limits. Its robot's servo IDs are the slots enabled
         and written; the other slots of the 26 stay 0.
@@ -627,6 +696,10 @@ def motion_export(
         "motor_type=" + " ".join(["0"] * NUM_SLOTS),
     ]
     compliance = " ".join([str(DEFAULT_COMPLIANCE)] * NUM_SLOTS)
+    levels = [DEFAULT_COMPLIANCE] * NUM_SLOTS
+    for sid, slope in (gait.compliance or {}).items():
+        levels[sid] = _compliance_level(slope)
+    gait_compliance = " ".join(map(str, levels))
     last_page = first_page + num_pages - 1
     for number in range(1, max(last_page, 1) + 1):
         lines.append("page_begin")
@@ -638,7 +711,7 @@ def motion_export(
         label = name if num_pages == 1 else f"{name} {part + 1}/{num_pages}"
         lines += [
             f"name={label}",
-            f"compliance={compliance}",
+            f"compliance={gait_compliance}",
             f"play_param={nxt} 0 1 {_rate_text(rate)} {DEFAULT_INERTIAL_FORCE}",
         ]
         for row in range(part * STEPS_PER_PAGE, min(num_steps, (part + 1) * STEPS_PER_PAGE)):
@@ -661,6 +734,15 @@ def motion_export(
         num_clamped=num_clamped,
         speed_warning=warning,
     )
+
+
+def _compliance_level(slope: int) -> int:
+    """RoboPlus level of an AX-12 compliance slope: log2, checked to be 1..7."""
+    level = int(slope).bit_length() - 1
+    if 2**level != slope or level not in COMPLIANCE_LEVELS:
+        # Gait validates its slopes; this guards the file against anything else.
+        raise MotionFileError(f"compliance slope {slope} is not one of 2, 4, ..., 128")
+    return level
 
 
 def _rate_text(rate: float) -> str:
