@@ -17,16 +17,14 @@ from __future__ import annotations
 import argparse
 import json
 import time
-
 from dataclasses import replace
 
 from evogait.fitness import FitnessConfig
-from evogait.robot.params import FORMULA_SERVO, ServoParams
 from evogait.gait import original_gait
+from evogait.robot.params import FORMULA_SERVO, ServoParams
 from evogait.score import simulate_and_score
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
-
 
 NEW = ServoParams()
 STEPS = {
@@ -41,9 +39,7 @@ STEPS = {
 """Each step adds its effects to the ones above it."""
 
 
-def table(
-    masses: list[float], num_cycles: int = 5, servo: ServoParams | None = None
-) -> list[dict]:
+def table(masses: list[float], num_cycles: int = 5, servo: ServoParams | None = None) -> list[dict]:
     gait = original_gait()
     rows = []
     with Simulator() as sim:
@@ -89,7 +85,9 @@ def main() -> None:
         return
     for name, rows in results.items():
         print(f"-- {name}")
-        print(f"{'mass kg':>8} {'dx m':>8} {'dy m':>8} {'ABS m':>7} {'fell':>5} {'F':>8} {'F-ABS':>8}")
+        print(
+            f"{'mass kg':>8} {'dx m':>8} {'dy m':>8} {'ABS m':>7} {'fell':>5} {'F':>8} {'F-ABS':>8}"
+        )
         for r in rows:
             print(
                 f"{r['mass_kg']:8.2f} {r['dx_m']:8.3f} {r['dy_m']:8.3f} {r['abs_m']:7.3f} "

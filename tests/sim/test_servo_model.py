@@ -82,9 +82,7 @@ def test_the_punch_rises_within_a_tenth_of_a_tick():
 def test_voltage_scales_torques_and_speed_but_not_the_back_emf():
     half = RobotParams(servo=ServoParams(supply_voltage_v=6.0))
     assert joint_torque(half, 30 * TICK) == pytest.approx(0.75)  # 1.5 N m * 6 / 12
-    assert joint_torque(half, 5 * TICK) == pytest.approx(
-        (32 / 1023 * 0.75) + 17.0 * 0.5 * 4 * TICK
-    )
+    assert joint_torque(half, 5 * TICK) == pytest.approx((32 / 1023 * 0.75) + 17.0 * 0.5 * 4 * TICK)
     sv, full = half.servo, ServoParams(supply_voltage_v=12.0)
     assert sv.no_load_speed_at_supply_rad_s == pytest.approx(59 * 2 * np.pi / 60 / 2)
     assert sv.damping_nms_per_rad == full.damping_nms_per_rad == pytest.approx(1.5 / 6.17847)
