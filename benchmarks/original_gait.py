@@ -64,6 +64,9 @@ def table(masses: list[float], num_cycles: int = 5, servo: ServoParams | None = 
     return rows
 
 
+HEADER = f"{'mass kg':>8} {'dx m':>8} {'dy m':>8} {'ABS m':>7} {'fell':>5} {'F':>8} {'F-ABS':>8}"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--masses", default="0.58,1.3,1.5,1.7")
