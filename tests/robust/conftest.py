@@ -17,4 +17,13 @@ def zero_ranges() -> RandomiseConfig:
         compliance_slope=(32,),
         armature_scale=(1.0, 1.0),
         gear_friction_scale=(1.0, 1.0),
+        supply_voltage_v=(11.1, 11.1),
+        stiffness_scale=(1.0, 1.0),
+        latency_s=(0.0174, 0.0174),
+        torso_com_x_m=(0.0, 0.0),
+        torso_com_y_m=(0.0, 0.0),
+        floor_pitch_rad=(0.0, 0.0),
+        floor_roll_rad=(0.0, 0.0),
+        init_pose_noise_rad=(0.0, 0.0),
+        goal_noise_rad=(0.0, 0.0),
     )

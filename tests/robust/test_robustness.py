@@ -11,7 +11,7 @@ from evogait.cli import main
 from evogait.errors import InputError
 from evogait.gait import original_gait
 from evogait.robot.params import FORMULA_SERVO, preset
-from evogait.robust import RandomiseConfig, robustness, wilson_interval
+from evogait.robust import PARAMETERS, RandomiseConfig, robustness, wilson_interval
 from evogait.robust.robustness import outcome
 
 
@@ -30,7 +30,15 @@ def test_zero_width_ranges_repeat_the_nominal_rollout(zero_ranges):
 def test_a_gait_that_falls_nominally_survives_nowhere(zero_ranges):
     # The original gait falls in its second cycle on the 1.7 kg robot with the formula servo.
     base = replace(preset("physical"), servo=FORMULA_SERVO)
-    r = robustness(original_gait(), 4, base, zero_ranges, num_cycles=2, sensitivity_steps=0)
+    sv = FORMULA_SERVO
+    at_base = zero_ranges.model_copy(
+        update={
+            "supply_voltage_v": (sv.supply_voltage_v,) * 2,
+            "stiffness_scale": (sv.stiffness_scale,) * 2,
+            "latency_s": (sv.latency_s,) * 2,
+        }
+    )
+    r = robustness(original_gait(), 4, base, at_base, num_cycles=2, sensitivity_steps=0)
     assert r["nominal"]["survived"] is False
     assert r["success_rate"] == 0.0 and r["success_ci95"] == [0.0, pytest.approx(0.4899, abs=1e-4)]
     assert r["speed_m_s"]["median"] == pytest.approx(r["dx_m"]["median"] / r["nominal"]["time_s"])
@@ -81,7 +89,8 @@ def test_cli_json_keys_and_progress(tmp_path, capsys):
         assert key in r
     assert set(r["dx_m"]) == set(r["speed_m_s"]) == {"p10", "median", "p90"}
     assert "sensitivity" in r and r["ranges"]["mass_scale"] == [1.0, 1.0] and r["mass_kg"] == 0.58
-    assert "robustness: 1/" in out.err and out.err.count("\n") == 1 + 2 + 6
+    # One line per rollout: nominal, 2 trials, 1 sweep point per parameter.
+    assert "robustness: 1/" in out.err and out.err.count("\n") == 1 + 2 + len(PARAMETERS)
     assert main([*argv, "--sensitivity-steps", "0"]) == 0
     assert "survived            2/2 = 100% (95 % CI 34%-100%)" in capsys.readouterr().out
 

@@ -28,7 +28,7 @@ def test_trial_draws_only_from_its_own_generator():
     expected = [float(rng.uniform(0.9, 1.1)), float(rng.uniform(0.5, 1.1))]
     got = draws((5, 0, 2), 5, ranges)[4]
     assert [got["mass_scale"], got["floor_friction"]] == expected
-    assert list(got) == list(PARAMETERS)
+    assert list(got) == [*PARAMETERS, "noise_seed"]  # the noise seed is drawn last
 
 
 def test_narrowing_one_range_leaves_the_other_draws():
@@ -93,3 +93,32 @@ def test_apply_changes_the_model():
 def test_a_mass_out_of_bounds_is_one_line():
     with pytest.raises(RangesError, match="mass_scale 4 of 3 kg: a robot's total mass"):
         apply(RobotParams(mass_kg=3.0), {"mass_scale": 4.0})
+
+
+def test_apply_sets_voltage_stiffness_latency_com_tilt_and_noise():
+    base = RobotParams()
+    values = {
+        "supply_voltage_v": 12.6,
+        "stiffness_scale": 0.8,
+        "latency_s": 0.03,
+        "torso_com_x_m": 0.004,
+        "torso_com_y_m": -0.002,
+        "floor_pitch_rad": 0.01,
+        "floor_roll_rad": -0.005,
+        "init_pose_noise_rad": 0.003,
+        "goal_noise_rad": 0.002,
+        "noise_seed": 99,
+    }
+    p = apply(base, values)
+    assert (p.servo.supply_voltage_v, p.servo.stiffness_scale, p.servo.latency_s) == (
+        12.6,
+        0.8,
+        0.03,
+    )
+    assert p.servo.kp_nm_per_rad == pytest.approx(17.0 * 0.8 * 12.6 / 12)
+    assert p.torso_com_offset_m == (0.004, -0.002, 0.0)
+    assert p.floor_tilt_rad == (-0.005, 0.01)
+    assert (p.disturbance.init_pose_noise_rad, p.disturbance.goal_noise_rad) == (0.003, 0.002)
+    assert p.disturbance.seed == 99
+    # Without noise the seed is irrelevant and not kept: the variant is the base robot.
+    assert apply(base, {"noise_seed": 5}) == base

@@ -3,7 +3,11 @@
 Each entry is a closed interval ``[lo, hi]`` drawn uniformly (a zero-width interval
 fixes the parameter), except the compliance slope, a set of AX-12 slope steps drawn with
 equal chance. Scales multiply the base robot's value; the floor friction is absolute.
-The defaults are the ranges of issue 11's measured baseline.
+The first six defaults are the ranges of issue 11's measured baseline; the rest come
+from the fact sheet's measurements where it has them (voltage, stiffness, latency) and
+are estimates [E] where it has none (CoM, floor slope, noise). A variant also draws a
+noise seed, last; a gait's own per-servo compliance slopes (from RoboPlus pages)
+override the drawn slope.
 
 Example:
   >>> cfg = parse_ranges({"floor_friction": [0.6, 0.9]}, "ranges.toml")
@@ -79,6 +83,25 @@ class RandomiseConfig(Section):
     """Factor on the reflected rotor inertia of every joint."""
     gear_friction_scale: _interval(0.0, 10.0) = (0.5, 2.0)
     """Factor on the gear-train dry friction of every joint."""
+    supply_voltage_v: _interval(6.0, 14.0) = (10.5, 12.6)
+    """Battery voltage (absolute): a 3-cell LiPo from sagging under load to fully
+    charged (nominal 11.1 V); scales every servo torque and the no-load speed."""
+    stiffness_scale: _interval(0.1, 10.0) = (0.75, 1.08)
+    """Factor on the measured servo stiffness: the whole-robot fit's gain scales."""
+    latency_s: _interval(0.0, 0.2) = (0.014, 0.05)
+    """Goal-to-servo delay in s (absolute): the measured bus and actuator latencies."""
+    torso_com_x_m: _interval(-0.05, 0.05) = (-0.01, 0.01)
+    """Torso centre-of-mass shift forward (absolute, m) [E]."""
+    torso_com_y_m: _interval(-0.05, 0.05) = (-0.005, 0.005)
+    """Torso centre-of-mass shift to the left (absolute, m) [E]."""
+    floor_pitch_rad: _interval(-0.2, 0.2) = (-0.0175, 0.0175)
+    """Floor slope, positive downhill ahead (absolute, rad; 1 degree) [E]."""
+    floor_roll_rad: _interval(-0.2, 0.2) = (-0.0175, 0.0175)
+    """Floor slope, positive down to the left (absolute, rad) [E]."""
+    init_pose_noise_rad: _interval(0.0, 0.2) = (0.0, 0.01)
+    """Largest start-pose error per joint (absolute, rad; about 2 ticks) [E]."""
+    goal_noise_rad: _interval(0.0, 0.1) = (0.0, 0.005)
+    """Standard deviation of the noise on every goal (absolute, rad; about a tick) [E]."""
 
 
 PARAMETERS: tuple[str, ...] = tuple(RandomiseConfig.model_fields)

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from evogait.robot.params import RobotParams, with_mass
+from evogait.robot.params import Disturbance, RobotParams, with_mass
 from evogait.robust.config import PARAMETERS, RandomiseConfig, RangesError
 
 
@@ -34,6 +34,16 @@ def nominal(base: RobotParams) -> dict[str, Any]:
         "compliance_slope": base.servo.compliance_slope,
         "armature_scale": 1.0,
         "gear_friction_scale": 1.0,
+        "supply_voltage_v": base.servo.supply_voltage_v,
+        "stiffness_scale": base.servo.stiffness_scale,
+        "latency_s": base.servo.latency_s,
+        "torso_com_x_m": base.torso_com_offset_m[0],
+        "torso_com_y_m": base.torso_com_offset_m[1],
+        "floor_pitch_rad": base.floor_tilt_rad[1],
+        "floor_roll_rad": base.floor_tilt_rad[0],
+        "init_pose_noise_rad": base.disturbance.init_pose_noise_rad,
+        "goal_noise_rad": base.disturbance.goal_noise_rad,
+        "noise_seed": base.disturbance.seed,
     }
 
 
@@ -50,8 +60,25 @@ def apply(base: RobotParams, values: dict[str, Any]) -> RobotParams:
         compliance_slope=int(v["compliance_slope"]),
         armature_kgm2=servo.armature_kgm2 * v["armature_scale"],
         frictionloss_nm=servo.frictionloss_nm * v["gear_friction_scale"],
+        supply_voltage_v=float(v["supply_voltage_v"]),
+        stiffness_scale=float(v["stiffness_scale"]),
+        latency_s=float(v["latency_s"]),
     )
-    params = replace(base, servo=servo, floor_friction=float(v["floor_friction"]))
+    noise = Disturbance(float(v["init_pose_noise_rad"]), float(v["goal_noise_rad"]))
+    if noise.active:  # the seed matters only with noise: without, the base robot exactly
+        noise = replace(noise, seed=int(v["noise_seed"]))
+    params = replace(
+        base,
+        servo=servo,
+        floor_friction=float(v["floor_friction"]),
+        torso_com_offset_m=(
+            float(v["torso_com_x_m"]),
+            float(v["torso_com_y_m"]),
+            base.torso_com_offset_m[2],
+        ),
+        floor_tilt_rad=(float(v["floor_roll_rad"]), float(v["floor_pitch_rad"])),
+        disturbance=noise,
+    )
     if v["mass_scale"] == 1.0:
         return params
     try:
@@ -61,7 +88,8 @@ def apply(base: RobotParams, values: dict[str, Any]) -> RobotParams:
 
 
 def draw(rng: np.random.Generator, ranges: RandomiseConfig) -> dict[str, Any]:
-    """One value per parameter, in ``PARAMETERS`` order: uniform in a range, or a choice."""
+    """One value per parameter, in ``PARAMETERS`` order: uniform in a range, or a choice;
+    then the seed of the variant's noise."""
     out: dict[str, Any] = {}
     for name in PARAMETERS:
         spec = getattr(ranges, name)
@@ -69,6 +97,7 @@ def draw(rng: np.random.Generator, ranges: RandomiseConfig) -> dict[str, Any]:
             out[name] = int(spec[int(rng.integers(len(spec)))])
         else:
             out[name] = float(rng.uniform(spec[0], spec[1]))
+    out["noise_seed"] = int(rng.integers(2**31))
     return out
 
 
