@@ -43,17 +43,38 @@ def _gait(spec: str):  # noqa: ANN202 - (Gait, mass_kg from the file or None)
 @click.argument("run_dir")
 @click.option("--out", "out_dir", default=None, help="Report folder (default: RUN_DIR/report).")
 @click.option("--no-video", is_flag=True, help="Skip the MP4 (the slow part without a GPU).")
+@click.option(
+    "--robustness",
+    "robustness_trials",
+    type=int,
+    default=0,
+    show_default=True,
+    help="Add a Robustness section: survival and distance of the start gait and each "
+    "stage's best over this many randomised trials (the run's [randomise] ranges and "
+    "seed; 0: off).",
+)
 @allow_pickle_option
-def report(run_dir: str, out_dir: str | None, no_video: bool, allow_pickle: bool) -> None:
+def report(
+    run_dir: str, out_dir: str | None, no_video: bool, robustness_trials: int, allow_pickle: bool
+) -> None:
     """Write an HTML report of a run: the thesis' chapter-5 figures, a table and a video."""
     from evogait.viz import deps, gl
+    from evogait.viz.robustness import check_trials
 
+    check_trials(robustness_trials)  # before minutes of work
     deps.require(*(deps.PLOT_MODULES if no_video else deps.VIDEO_MODULES))
     if not no_video:
         gl.select_backend()
     from evogait.viz.report import build_report
 
-    res = build_report(run_dir, out_dir, _progress(), video=not no_video, allow_pickle=allow_pickle)
+    res = build_report(
+        run_dir,
+        out_dir,
+        _progress(),
+        video=not no_video,
+        allow_pickle=allow_pickle,
+        robustness_trials=robustness_trials,
+    )
     click.echo(f"report written in {res['seconds']:.0f} s", err=True)
     click.echo(str(res["index"]))
 

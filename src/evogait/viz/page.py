@@ -207,6 +207,7 @@ FIGURE_STEMS = (
     "z_displacement",
     "path",
     "distance_abs",
+    "robustness",
 )
 _GAIT_COPIES = ("best.json", "best_stage*.json", "stage*_best_so_far_gen*.json")
 

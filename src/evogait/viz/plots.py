@@ -22,6 +22,7 @@ matplotlib.use("Agg")  # headless; figures are only ever saved to files
 
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from evogait import units  # noqa: E402
@@ -461,4 +462,75 @@ def plot_runs_fitness(runs: Sequence[tuple[str, Sequence[dict]]]) -> Figure:
         ax.set_ylabel("best fitness (m)")
         ax.set_title("Best fitness over generations")
         ax.legend(loc="lower right")
+    return fig
+
+
+# -- robustness --------------------------------------------------------------------------
+
+
+def plot_robustness(
+    gaits: Sequence[Mapping[str, Any]], title: str = "Robustness on randomised physics"
+) -> Figure:
+    """Survival with its Wilson 95 % interval, and the distance of every trial, per gait.
+
+    Args:
+      gaits: one dict per gait: 'label', 'kind' ('original' / 'evolved'),
+        'success_rate' (0..1), 'success_ci95' (lo, hi), 'dx_m' (per trial, m; None for
+        a diverged rollout) and 'survived' (per trial).
+
+    Returns:
+      The figure; axes 0: one errorbar container per gait (survival in %), axes 1: a box
+      per gait over its finite dx and the trials as points (o survived, x fell).
+    """
+    labels = [g["label"].replace(", ", "\n") for g in gaits]
+    styles = series_styles([g["kind"] for g in gaits])
+    x = np.arange(len(gaits))
+    with _style():
+        fig = Figure(figsize=(max(8.5, 1.9 * len(gaits) + 4.5), 4.8), layout="constrained")
+        left, right = fig.subplots(1, 2, width_ratios=(1, 1.6))
+        for i, (g, st) in enumerate(zip(gaits, styles, strict=True)):
+            rate, (lo, hi) = 100 * g["success_rate"], g["success_ci95"]
+            left.errorbar(
+                [i], [rate], yerr=[[rate - 100 * lo], [100 * hi - rate]], fmt="o",
+                color=st["color"], markersize=8, capsize=6, elinewidth=2,
+            )  # fmt: skip
+            left.annotate(
+                f"{rate:.0f} %", (i, rate), xytext=(10, 0), textcoords="offset points",
+                va="center", fontsize=9,
+            )  # fmt: skip
+        left.set_xticks(x, labels)
+        left.set_ylim(-5, 105)
+        left.set_xlim(-0.6, len(gaits) - 0.4)
+        left.set_ylabel("trials survived (%, Wilson 95 % CI)")
+        left.set_title("Survival")
+        left.grid(axis="x", visible=False)
+        dx = [np.array([np.nan if v is None else v for v in g["dx_m"]], float) for g in gaits]
+        finite = [d[np.isfinite(d)] for d in dx]
+        keep = [i for i, d in enumerate(finite) if d.size]
+        if keep:
+            boxes = right.boxplot(
+                [finite[i] for i in keep], positions=x[keep], widths=0.5, whis=(10, 90),
+                showfliers=False, patch_artist=True, medianprops={"color": "black"},
+            )  # fmt: skip
+            for patch, i in zip(boxes["boxes"], keep, strict=True):
+                patch.set_facecolor(styles[i]["color"])
+                patch.set_alpha(0.3)
+        for i, (d, g) in enumerate(zip(dx, gaits, strict=True)):
+            # Evenly spread points (no random jitter: the figure is reproducible).
+            off = np.linspace(-0.18, 0.18, d.size) if d.size > 1 else np.zeros(d.size)
+            alive = np.array(g["survived"], bool)
+            for mask, marker in ((alive, "o"), (~alive, "x")):
+                right.plot(
+                    i + off[mask], d[mask], marker, color=styles[i]["color"], markersize=4,
+                    alpha=0.8,
+                )  # fmt: skip
+        right.axhline(0.0, color="0.5", linewidth=0.8)
+        legend = [Line2D([], [], marker=m, linestyle="", color="0.3") for m in "ox"]
+        right.set_xticks(x, labels)
+        right.set_xlim(-0.6, len(gaits) - 0.4)
+        right.set_ylabel("dx per trial (m)")
+        right.set_title("Distance (box: p10-p90 whiskers, quartiles, median)")
+        right.grid(axis="x", visible=False)
+        right.legend(legend, ["survived", "fell"], loc="best", title="trial")
+        fig.suptitle(title)
     return fig

@@ -11,6 +11,7 @@ import html
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from evogait.atomic import atomic_write_bytes
 from evogait.viz import plots
@@ -28,6 +29,16 @@ from evogait.viz.page import (
     step,
     table_row,
 )
+from evogait.viz.robustness import (
+    RobustnessResult,
+    check_trials,
+    describe_ranges,
+    plot_input,
+    run_ranges,
+    run_robustness,
+    section_data,
+    table_html,
+)
 from evogait.viz.rundata import (
     GaitEntry,
     GaitResult,
@@ -36,6 +47,9 @@ from evogait.viz.rundata import (
     original_entry,
     simulate_entries,
 )
+
+if TYPE_CHECKING:
+    from evogait.robust import RandomiseConfig
 
 
 def _copy_gaits(run: RunData, out: Path, entries: Sequence[GaitEntry]) -> list[str]:
@@ -95,6 +109,7 @@ def build_report(
     video: bool = True,
     *,
     allow_pickle: bool = False,
+    robustness_trials: int = 0,
 ) -> dict:
     """Write the report of one run (thesis chapter 5 figures, table and video).
 
@@ -104,14 +119,19 @@ def build_report(
       progress_fn: progress_fn(task, done, total) while it works.
       video: render the original | evolved MP4 (the slow part without a GPU).
       allow_pickle: also read a legacy pickle checkpoint (trusted run directories only).
+      robustness_trials: random physics variants per gait of a 'Robustness' section
+        (``viz.robustness``), 0..MAX_REPORT_TRIALS; 0: no such section.
 
     Returns:
       {'index': path of index.html, 'out_dir', 'table': rows with raw metrics,
-      'figures': {stem: Figure}, 'files': written paths, 'seconds': wall time}.
+      'figures': {stem: Figure}, 'files': written paths, 'seconds': wall time} and,
+      with a robustness section, 'robustness': its ``viz.robustness.RobustnessResult``s.
       Raises RunReadError (one line) if run_dir is not a readable run.
     """
     t0 = time.monotonic()
+    check_trials(robustness_trials)
     run = load_run(run_dir, allow_pickle=allow_pickle)
+    ranges, own_ranges = run_ranges(run) if robustness_trials else (None, False)
     out = Path(out_dir) if out_dir is not None else run.run_dir / "report"
     prepare_dir(out)
     cfg = run.config
@@ -250,6 +270,11 @@ def build_report(
         page.text("<p>No generation has been logged yet.</p>")
     step(progress_fn, "plot figures", num_figs, num_figs)
 
+    robust = None
+    if robustness_trials:
+        robust = run_robustness(run, robustness_trials, ranges, progress_fn)
+        _robustness_section(page, robust, ranges, own_ranges, cfg.seed)
+
     page.text("<h2>Video</h2>")
     if video:
         page.text(_video_section(out, final_orig, final, progress_fn, page))
@@ -263,7 +288,52 @@ def build_report(
         "z_cycles": Z_CYCLES,
         "reproduction_notes": mismatch,
     }
-    return {**page.finish(data, rows, t0), "reproduction_notes": mismatch}
+    if robust is not None:
+        data["robustness"] = section_data(robust, ranges)
+    summary = {**page.finish(data, rows, t0), "reproduction_notes": mismatch}
+    if robust is not None:
+        summary["robustness"] = robust
+    return summary
+
+
+def _robustness_section(
+    page: Page,
+    results: Sequence[RobustnessResult],
+    ranges: RandomiseConfig,
+    own_ranges: bool,
+    seed: int,
+) -> None:
+    """The 'Robustness' heading, text, table and figure."""
+    r0 = results[0].result
+    cycles = f"{r0['num_cycles']} gait cycle" + ("s" if r0["num_cycles"] != 1 else "")
+    where = (
+        "the run's <code>[randomise]</code> ranges"
+        if own_ranges
+        else "the default ranges (the run's config has no <code>[randomise]</code>)"
+    )
+    page.text(
+        f"<h2>Robustness</h2><p>Each gait on {r0['trials']} random variants of its robot "
+        f"(seed {seed}, {cycles} each), drawn from {where}: "
+        f"{html.escape(describe_ranges(ranges))}. A trial survives if the robot neither "
+        "falls nor diverges; the interval is Wilson's 95 %; dx is the forward distance "
+        "of each trial (a fallen one's up to its fall). The test is "
+        "<code>evogait robustness</code>'s, on the robot, physics step and servo speed "
+        "the run evaluated with.</p>"
+    )
+    page.text(
+        table_html(
+            results,
+            "Survival and forward distance over the random variants; nominal dx is the "
+            "gait on the unvaried robot.",
+        )
+    )
+    page.figure(
+        "robustness",
+        plots.plot_robustness(plot_input(results)),
+        "Left: share of trials survived with its Wilson 95 % interval. Right: dx of "
+        "every trial (o survived, x fell) over a box of its quartiles and median, "
+        "whiskers at p10 and p90.",
+    )
 
 
 def headline(original: GaitResult, evolved: GaitResult) -> str:
