@@ -250,7 +250,7 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
             **SECTIONED["search"],
             **{k: C.ADDED_FIELDS[k] for k in ("strategy", "representation")},
         },
-    }
+    } | {name: section().model_dump(mode="json") for name, section in C.OFF_SECTIONS.items()}
     dumped = cfg.model_dump(mode="json")
     assert set(dumped) == {
         "name",
@@ -259,6 +259,8 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
         "simulation",
         "fitness",
         "evaluation",
+        "robust",
+        "randomise",
         "stages",
     }
     assert parse_config(dumped) == cfg and C.missing_fields(dumped) == []

@@ -6,6 +6,11 @@ controller once, not per timestep). Evaluation is deterministic and each rollout
 independent, so every backend and worker count gives bit-identical results. Nothing
 here knows the search: a problem (``evogait.evolve.problem``) supplies ``decode_fn``.
 
+With ``robust.trials`` K > 0 and a ``variant_key``, each candidate is played on the K
+random variants of the robot that key draws (``robust.sampler.variants``; the same K for
+every candidate and batch) and its fitness is their aggregate
+(``robust.aggregate.aggregate_fitness``); a worker's batch is simulated once per variant.
+
 Example:
   >>> from evogait.evaluate import make_evaluator
   >>> from evogait.gait import original_gait
@@ -19,7 +24,7 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -27,6 +32,9 @@ import numpy as np
 from evogait.fitness import FitnessConfig
 from evogait.gait import Gait
 from evogait.robot import DEFAULT_ROBOT
+from evogait.robust.aggregate import RobustConfig, aggregate_fitness, merge_trial_metrics
+from evogait.robust.config import RandomiseConfig
+from evogait.robust.sampler import variants
 from evogait.score import CONTINUITY_TIMESTAMPS, simulate_and_score
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
@@ -53,6 +61,18 @@ class EvalSpec:
     """Sampling of each gait for its cycle continuity (the genome's columns)."""
     robot: str = DEFAULT_ROBOT
     """Robot every candidate is played on (a key of ``evogait.robot.ROBOTS``)."""
+    robust: RobustConfig = field(default_factory=RobustConfig)
+    """Variants per candidate (``trials``; 0: the nominal robot) and their aggregate."""
+    ranges: RandomiseConfig = field(default_factory=RandomiseConfig)
+    """What each physical parameter of a variant may take."""
+    variant_key: tuple[int, int, int] | None = None
+    """(seed, stage, generation) the variants are drawn from; None: the nominal robot
+    whatever ``robust.trials`` says (re-simulation of a run's gaits)."""
+
+    @property
+    def num_trials(self) -> int:
+        """Rollouts per candidate: K when robust evaluation is on, else 0 (nominal)."""
+        return self.robust.trials if self.variant_key is not None else 0
 
     def scenario(self, mass_kg: float) -> Scenario:
         """The scenario every candidate is played on, for the robot at ``mass_kg``."""
@@ -81,11 +101,35 @@ def evaluate_genomes(
     Returns:
       (fitness (n,), one ``score.score`` metrics dict per candidate, incl. 'fitness',
       'cycle_continuity_rad' and 'sim_steps', the physics steps actually simulated).
+      With ``spec.num_trials`` K > 0: the aggregate fitness and
+      ``robust.aggregate.merge_trial_metrics`` of the K rollouts (means, 'fall_rate',
+      'trials', 'trial_fitness', 'sim_steps' summed).
     """
-    scored = simulate_and_score(
-        sim, spec.gaits(genomes), spec.scenario(mass_kg), spec.fitness, spec.num_timestamps
-    )
-    return np.array([s.fitness for s in scored], dtype=float), [s.metrics for s in scored]
+    gaits, scenario = spec.gaits(genomes), spec.scenario(mass_kg)
+    if spec.num_trials == 0:
+        scored = simulate_and_score(sim, gaits, scenario, spec.fitness, spec.num_timestamps)
+        return np.array([s.fitness for s in scored], dtype=float), [s.metrics for s in scored]
+    assert spec.variant_key is not None
+    robots = variants(spec.variant_key, spec.num_trials, spec.ranges, scenario.robot)
+    per_trial: list[list[dict]] = []  # [variant][candidate]
+    values = np.empty((len(gaits), len(robots)))
+    # A fresh simulator: the variants are new models every generation, and a simulator
+    # keeps data for each model it has run (the thread count never changes a result).
+    with Simulator(sim.num_threads) as trial_sim:
+        for k, robot in enumerate(robots):
+            scored = simulate_and_score(
+                trial_sim, gaits, replace(scenario, robot=robot), spec.fitness,
+                spec.num_timestamps,
+            )  # fmt: skip
+            values[:, k] = [s.fitness for s in scored]
+            per_trial.append([s.metrics for s in scored])
+    fell = np.array([[m["fell"] for m in trial] for trial in per_trial], dtype=bool).T
+    fitness = aggregate_fitness(values, fell, spec.robust)
+    metrics = [
+        merge_trial_metrics([trial[i] for trial in per_trial], fitness[i], fell[i].mean())
+        for i in range(len(gaits))
+    ]
+    return fitness, metrics
 
 
 class Evaluator(Protocol):

@@ -3,8 +3,10 @@
 A config has top-level ``name`` and ``seed`` and the sections ``[search]`` (this
 module's ``SearchConfig``, with ``[search.init]``), ``[simulation]``
 (``sim.config.SimulationConfig``), ``[fitness]`` (``fitness.FitnessConfig``),
-``[evaluation]`` (``evaluate.config.EvaluationConfig``, never changes a result) and
-``[[stages]]``. Config files (TOML or JSON) and command-line flags are validated by one
+``[evaluation]`` (``evaluate.config.EvaluationConfig``, never changes a result),
+``[robust]`` (``robust.aggregate.RobustConfig``: fitness over K random physics variants;
+off when absent), ``[randomise]`` (``robust.config.RandomiseConfig``: the variants'
+ranges) and ``[[stages]]``. Config files (TOML or JSON) and command-line flags are validated by one
 path, ``parse_config`` (``with_overrides`` for flags); unknown keys, wrong types and
 impossible values are rejected with one line naming the key (or the flag). The flat
 layout of evogait <= 0.2 (every field at the top level) is still read: ``migrate_config``
@@ -41,6 +43,8 @@ from evogait.gait.file import read_text_file
 from evogait.gait.original import PHASE_UNITS_PER_CYCLE
 from evogait.robot import DEFAULT_ROBOT
 from evogait.robot.params import MAX_MASS_KG, MIN_MASS_KG, MassKg  # noqa: F401 (re-exported)
+from evogait.robust.aggregate import RobustConfig
+from evogait.robust.config import RandomiseConfig
 from evogait.section import Section
 from evogait.sim.config import (  # noqa: F401 (re-exported)
     MAX_CYCLES,
@@ -203,6 +207,8 @@ class RunConfig(Section):
     simulation: SimulationConfig = SimulationConfig()
     fitness: FitnessConfig = FitnessConfig()
     evaluation: EvaluationConfig = EvaluationConfig()
+    robust: RobustConfig = RobustConfig()
+    randomise: RandomiseConfig = RandomiseConfig()
     # Not strict: a list (JSON, TOML) is the normal form of the tuple.
     stages: tuple[StageConfig, ...] = Field(
         (StageConfig(mass_kg=0.58, generations=1000),),
@@ -211,6 +217,21 @@ class RunConfig(Section):
         strict=False,
     )
     """Weight curriculum, e.g. 0.58 -> 1.3 -> 1.5 -> 1.7 kg."""
+
+    @model_validator(mode="after")
+    def _check(self) -> RunConfig:
+        if self.robust.trials:
+            # Every variant of every stage must be a robot that can exist.
+            lo, hi = self.randomise.mass_scale
+            for st in self.stages:
+                for scale in (lo, hi):
+                    if not MIN_MASS_KG <= st.mass_kg * scale <= MAX_MASS_KG:
+                        raise ValueError(
+                            f"randomise.mass_scale {scale:g} of the {st.mass_kg:g} kg stage "
+                            f"gives {st.mass_kg * scale:.6g} kg; robots weigh "
+                            f"{MIN_MASS_KG:g}..{MAX_MASS_KG:g} kg"
+                        )
+        return self
 
 
 SECTIONS: dict[str, type[Section]] = {
@@ -229,6 +250,9 @@ ADDED_FIELDS: dict[str, Any] = {
     "robot": DEFAULT_ROBOT,
 }
 """Fields added after evogait 0.2's flat config.json layout, with the value its runs used."""
+OFF_SECTIONS: dict[str, type[Section]] = {"robust": RobustConfig, "randomise": RandomiseConfig}
+"""Sections added after runs were written without them: robust evaluation and its ranges,
+off (trials 0) when absent, as those runs were."""
 
 
 class ConfigError(InputError, ValueError):
@@ -308,13 +332,19 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     """A config.json mapping in today's sectioned layout.
 
     The flat layout of evogait <= 0.2 gets what it left implicit, with the value its runs
-    used (``ADDED_FIELDS``), and each field moved into its section; a sectioned mapping
-    is returned as it is. The run's digest stays that of the file as written
-    (``rundir.config_sha256`` of the raw mapping).
+    used (``ADDED_FIELDS``), and each field moved into its section. Either layout
+    without ``robust`` gets it switched off (``OFF_SECTIONS``, what such runs did), and
+    then the default ``randomise`` ranges, which decide nothing when it is off; a
+    robust run without its ranges stays without them (``missing_fields`` names them).
+    The run's digest stays that of the file as written (``rundir.config_sha256`` of the
+    raw mapping).
     """
-    if not is_flat(data):
-        return dict(data)
-    return _sectioned({**ADDED_FIELDS, **data}, "config.json")[0]
+    out = _sectioned({**ADDED_FIELDS, **data}, "config.json")[0] if is_flat(data) else dict(data)
+    if "robust" not in out:
+        out["robust"] = OFF_SECTIONS["robust"]().model_dump(mode="json")
+        if "randomise" not in out:
+            out["randomise"] = OFF_SECTIONS["randomise"]().model_dump(mode="json")
+    return out
 
 
 def _submodel(model: type[BaseModel], key: str) -> type[BaseModel] | None:
@@ -328,13 +358,16 @@ def missing_fields(data: Mapping[str, Any]) -> list[str]:
 
     Every field but the ``evaluation`` section's (where a run is evaluated never changes
     its result); e.g. ['simulation.sim_dt'] for a config.json written before sim_dt.
+    The ``randomise`` ranges count only when ``robust.trials`` is not 0.
     """
+    robust = data.get("robust")
+    robust_on = not isinstance(robust, Mapping) or robust.get("trials", 0) != 0
 
     def walk(model: type[BaseModel], node: Mapping[str, Any], prefix: str) -> list[str]:
         out = []
         for key in model.model_fields:
             sub = _submodel(model, key)
-            if sub is EvaluationConfig:
+            if sub is EvaluationConfig or (sub is RandomiseConfig and not robust_on):
                 continue
             if key not in node:
                 out.append(prefix + key)

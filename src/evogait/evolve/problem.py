@@ -123,13 +123,21 @@ class TickMatrix:
         return TickMatrixDecoder(self.template)
 
 
-def run_eval_spec(cfg: RunConfig, problem: TickMatrix | None = None) -> EvalSpec:
-    """The evaluation task of a run: its robot and scenario (``simulation``), weights and
-    continuity sampling (``search.num_timestamps``).
+def run_eval_spec(
+    cfg: RunConfig,
+    problem: TickMatrix | None = None,
+    variant_key: tuple[int, int, int] | None = None,
+) -> EvalSpec:
+    """The evaluation task of a run: its robot and scenario (``simulation``), weights,
+    continuity sampling (``search.num_timestamps``) and robust evaluation (``robust``,
+    ``randomise``).
 
     Args:
       cfg: the run's config.
       problem: decodes the genomes; None: the candidates are gaits (re-simulation).
+      variant_key: (seed, stage, generation) of the generation evaluated, whose variants
+        robust evaluation plays; None: the nominal robot (re-simulation of gaits, which
+        stays nominal even for a robust run).
     """
     sim = cfg.simulation
     return EvalSpec(
@@ -140,4 +148,7 @@ def run_eval_spec(cfg: RunConfig, problem: TickMatrix | None = None) -> EvalSpec
         sim_dt=sim.sim_dt,
         num_timestamps=cfg.search.num_timestamps,
         robot=sim.robot,
+        robust=cfg.robust,
+        ranges=cfg.randomise,
+        variant_key=variant_key,
     )

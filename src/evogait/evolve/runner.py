@@ -6,6 +6,13 @@ data files, every generation), ``best_stage<k>.json`` and ``best.json`` (gait fi
 Generation g of stage s draws only from ``default_rng([seed, s, g])`` and evaluation is
 deterministic, so a run resumed from any checkpoint ends exactly where the uninterrupted
 run would have.
+
+Robust evaluation (``robust.trials`` K > 0) plays generation g of stage s on the K
+variants of key (seed, s, g); since those change every generation, the elites are
+evaluated again with the children, so every member of a generation is scored on the
+same variants. The log then counts K rollouts per individual ('evaluations',
+'evals_per_s'). Stage bests keep the robust metrics they were selected by; reports
+re-simulate them on the nominal robot.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ import json
 import time
 import warnings
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -139,7 +147,9 @@ def _best_gait_doc(cfg, problem, state: GAState, stage: int, generation: int) ->
 
 
 def _row(cfg, s, g, state: GAState, diversity: float, new_metrics, wall_s) -> dict:
-    num_evals = len(new_metrics)
+    num_evals = len(new_metrics)  # individuals
+    trials = cfg.robust.trials
+    evaluations = num_evals * max(trials, 1)  # rollouts: K per individual
     steps = sum(m.get("sim_steps", 0) for m in new_metrics)
     fit, metrics = state.fitness, state.metrics
     finite = fit[np.isfinite(fit)]
@@ -160,7 +170,9 @@ def _row(cfg, s, g, state: GAState, diversity: float, new_metrics, wall_s) -> di
         "num_unstable": int(sum(m["unstable"] for m in metrics)),
         "diversity_ticks": diversity,
         "num_evals": num_evals,
-        "evals_per_s": num_evals / wall_s if wall_s > 0 else None,
+        # Only robust runs carry these, so a nominal run's rows stay as they were.
+        **({"trials": trials, "evaluations": evaluations} if trials else {}),
+        "evals_per_s": evaluations / wall_s if wall_s > 0 else None,
         "sim_steps_per_s": steps / wall_s if wall_s > 0 else None,
         "backend": cfg.evaluation.backend,
         "workers": cfg.evaluation.workers,
@@ -254,7 +266,12 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
                 pop = _initial(cfg, problem, strategy, allow_pickle) if s == 0 else None
                 ga_state = strategy.init(ga_state.population if pop is None else pop)
             genomes, ga_state = strategy.ask(np.random.default_rng([cfg.seed, s, g]), ga_state)
-            fit, metrics = evaluate(spec, genomes, cfg.stages[s].mass_kg)
+            if cfg.robust.trials:
+                # This generation's variants are new: the elites' scores are of others.
+                ga_state = _all_pending(ga_state)
+                genomes = ga_state.population
+            gen_spec = replace(spec, variant_key=(cfg.seed, s, g))
+            fit, metrics = evaluate(gen_spec, genomes, cfg.stages[s].mass_kg)
             ga_state = strategy.tell(genomes, fit, metrics, ga_state)
             row = _row(cfg, s, g, ga_state, strategy.diversity(ga_state), metrics,
                        time.monotonic() - t0)  # fmt: skip
@@ -283,6 +300,12 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
                     }
                 )
             s, g = (s + 1, 0) if last_of_stage else (s, g + 1)
+
+
+def _all_pending(state: GAState) -> GAState:
+    """``state`` with every member to be evaluated (elites too), in population order."""
+    n = len(state.population)
+    return replace(state, fitness=np.full(n, np.nan), metrics=(None,) * n)
 
 
 def _write_bests(
