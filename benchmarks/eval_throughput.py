@@ -35,9 +35,11 @@ from evogait.evolve import ga
 from evogait.evolve.config import parse_config
 from evogait.evolve.problem import TickMatrix, run_eval_spec
 from evogait.gait import original_gait
+from evogait.robot.actuators import ctrl_of
 from evogait.robot.build import build_model
 from evogait.robot.params import RobotParams
 from evogait.sim.rollout import initial_states
+from evogait.sim.servo import GoalSchedule
 
 THESIS_EVALS = 100 + 999 * 90  # generation 0, then 90 new children per generation
 
@@ -57,15 +59,18 @@ def population(size: int, heavy: bool, seed: int = 0) -> tuple[EvalSpec, np.ndar
 
 
 def controls(spec: EvalSpec, genomes: np.ndarray, mass_kg: float):
-    """What the simulator commands: settle pose, then 5 cycles (moving speed 0 = goal)."""
+    """What the simulator commands: settle pose, then 5 cycles (moving speed 0 = goal), as
+    the servo's goal chain sends it (control period, ticks, latency), made before timing."""
     sc = spec.scenario(mass_kg)
     model = build_model(sc.robot)
     dt = model.opt.timestep
     gaits = spec.gaits(genomes)
     settle = int(round(sc.settle_s / dt))
     n = settle + int(round(sc.num_cycles * gaits[0].period_s / dt)) + 1
-    t = np.maximum((np.arange(n) - settle) * dt, 0.0)
-    ctrl = np.stack([g.joint_targets(t) for g in gaits])
+    t = (np.arange(n) - settle) * dt
+    end = sc.num_cycles * gaits[0].period_s
+    goals = [GoalSchedule(g, sc.robot, -settle * dt, end).goals(t) for g in gaits]
+    ctrl = ctrl_of(np.stack(goals))
     return model, gaits, ctrl
 
 

@@ -245,12 +245,16 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
     }
     cfg = parse_config(SECTIONED)
     assert parse_config(flat) == cfg
+    # A config.json of that layout ran on the formula servo (before simulation.servo).
     assert C.migrate_config(flat) == {k: v for k, v in SECTIONED.items()} | {
         "search": {
             **SECTIONED["search"],
             **{k: C.ADDED_FIELDS[k] for k in ("strategy", "representation")},
         },
+        "simulation": {**SECTIONED["simulation"], "servo": "formula"},
     } | {name: section().model_dump(mode="json") for name, section in C.OFF_SECTIONS.items()}
+    assert parse_config(C.migrate_config(flat)).simulation.servo == "formula"
+    assert cfg.simulation.servo == "measured"  # a config file without it: the measured servo
     dumped = cfg.model_dump(mode="json")
     assert set(dumped) == {
         "name",

@@ -61,6 +61,8 @@ class EvalSpec:
     """Sampling of each gait for its cycle continuity (the genome's columns)."""
     robot: str = DEFAULT_ROBOT
     """Robot every candidate is played on (a key of ``evogait.robot.ROBOTS``)."""
+    servo: str = "measured"
+    """Servo model (a key of ``robot.params.SERVO_MODELS``)."""
     robust: RobustConfig = field(default_factory=RobustConfig)
     """Variants per candidate (``trials``; 0: the nominal robot) and their aggregate."""
     ranges: RandomiseConfig = field(default_factory=RandomiseConfig)
@@ -82,6 +84,7 @@ class EvalSpec:
             num_cycles=self.num_cycles,
             moving_speed=self.moving_speed,
             sim_dt=self.sim_dt,
+            servo=self.servo,
         )
 
     def gaits(self, candidates: Sequence[Any] | np.ndarray) -> list[Gait]:

@@ -250,6 +250,8 @@ ADDED_FIELDS: dict[str, Any] = {
     "robot": DEFAULT_ROBOT,
 }
 """Fields added after evogait 0.2's flat config.json layout, with the value its runs used."""
+OLD_SERVO = "formula"
+"""The servo model of run directories written before ``simulation.servo`` existed."""
 OFF_SECTIONS: dict[str, type[Section]] = {"robust": RobustConfig, "randomise": RandomiseConfig}
 """Sections added after runs were written without them: robust evaluation and its ranges,
 off (trials 0) when absent, as those runs were."""
@@ -340,6 +342,9 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     raw mapping).
     """
     out = _sectioned({**ADDED_FIELDS, **data}, "config.json")[0] if is_flat(data) else dict(data)
+    sim = out.get("simulation")
+    if isinstance(sim, Mapping) and "servo" not in sim:
+        out["simulation"] = {**sim, "servo": OLD_SERVO}
     if "robust" not in out:
         out["robust"] = OFF_SECTIONS["robust"]().model_dump(mode="json")
         if "randomise" not in out:

@@ -149,6 +149,7 @@ def run_eval_spec(
         sim_dt=sim.sim_dt,
         num_timestamps=cfg.search.num_timestamps,
         robot=sim.robot,
+        servo=sim.servo,
         robust=cfg.robust,
         ranges=cfg.randomise,
         variant_key=variant_key,

@@ -8,6 +8,7 @@ Lengths in m, masses in kg, angles in rad.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Annotated
@@ -32,6 +33,7 @@ __all__ = [
     "Disturbance",
     "FORMULA_SERVO",
     "RobotParams",
+    "SERVO_MODELS",
     "ServoParams",
     "check_mass_kg",
     "preset",
@@ -202,6 +204,13 @@ FORMULA_SERVO = ServoParams(
 """The servo model before the measurements (evogait <= issue 10): kp = stall / (32 ticks),
 12 V, no margin or punch, goals continuous and immediate. It reproduces those results
 (benchmarks/original_gait.py --ablation; tests/regression)."""
+
+
+SERVO_MODELS: Mapping[str, ServoParams] = MappingProxyType(
+    {"measured": ServoParams(), "formula": FORMULA_SERVO}
+)
+"""Servo models by name (``[simulation] servo``): the measured AX-12 (the default) and
+the formula servo the thesis reproduction was verified on (runs made before it)."""
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ from typing import Annotated, Literal
 from pydantic import AfterValidator, Field
 
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
+from evogait.robot.params import SERVO_MODELS
 from evogait.section import Section
 
 MAX_CYCLES = 1000
@@ -39,6 +40,8 @@ def _divides_record_dt(sim_dt: float) -> float:
 
 SimDt = Annotated[float, Field(ge=MIN_SIM_DT, le=MAX_SIM_DT), AfterValidator(_divides_record_dt)]
 """Physics step in s: MIN_SIM_DT..MAX_SIM_DT, dividing the 20 ms recording step."""
+ServoModel = Literal[tuple(SERVO_MODELS)]  # type: ignore[valid-type]
+"""A key of ``evogait.robot.params.SERVO_MODELS``."""
 RobotName = Literal[tuple(ROBOTS)]  # type: ignore[valid-type]
 """A key of ``evogait.robot.ROBOTS``."""
 
@@ -55,6 +58,10 @@ class SimulationConfig(Section):
     sim_dt: SimDt = 0.0025
     """Physics step in s; 2.5 ms keeps the fitness ranking of 1 ms (Spearman >= 0.974,
     benchmarks/timestep_study.py)."""
+    servo: ServoModel = "measured"
+    """Servo model: 'measured' (the AX-12 from its measurements, robot/params.py) or
+    'formula' (kp = stall / slope, ideal goals: the model before issue 11; run
+    directories written before it read as 'formula', which is what they ran)."""
 
 
 __all__ = [

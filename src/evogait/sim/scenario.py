@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from evogait.robot import DEFAULT_ROBOT
-from evogait.robot.params import RobotParams
+from evogait.robot.params import SERVO_MODELS, RobotParams
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,7 @@ class Scenario:
         num_cycles: int = 5,
         moving_speed: int = 0,
         sim_dt: float | None = None,
+        servo: str = "measured",
     ) -> Scenario:
         """A robot at ``mass_kg`` with every servo at ``moving_speed``.
 
@@ -43,9 +44,10 @@ class Scenario:
           num_cycles: gait cycles to play.
           moving_speed: AX-12 moving-speed register (0 = maximum).
           sim_dt: physics step in s (None: the robot's default).
+          servo: servo model, a key of ``robot.params.SERVO_MODELS``.
         """
         dt = {} if sim_dt is None else {"sim_dt": sim_dt}
-        base = RobotParams(mass_kg=mass_kg, name=robot, **dt)
+        base = RobotParams(mass_kg=mass_kg, name=robot, servo=SERVO_MODELS[servo], **dt)
         params = replace(base, servo=replace(base.servo, moving_speed=moving_speed))
         return cls(robot=params, num_cycles=num_cycles)
 
