@@ -6,7 +6,7 @@ import click
 
 from evogait.errors import InputError
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
-from evogait.robot.params import PRESETS_KG, RobotParams
+from evogait.robot.params import PRESETS_KG, SERVO_MODELS, RobotParams
 
 allow_pickle_option = click.option(
     "--allow-pickle",
@@ -45,19 +45,33 @@ def options(**flags):
 
 
 def robot_params(
-    mass: float | None, preset_name: str | None, robot: str = DEFAULT_ROBOT
+    mass: float | None,
+    preset_name: str | None,
+    robot: str = DEFAULT_ROBOT,
+    servo: str = "measured",
 ) -> RobotParams:
-    """The robot of --robot at the mass of --mass or --preset (default: its vrep preset)."""
+    """The robot of --robot at the mass of --mass or --preset (default: its vrep preset),
+    with the servo model of --servo."""
     presets = ROBOTS[robot].mass_presets_kg
     if mass is not None and preset_name is not None:
         raise InputError("give either --mass or --preset, not both")
     if preset_name is not None:
         if preset_name not in presets:
             raise InputError(f"unknown preset {preset_name!r}; choose one of: {', '.join(presets)}")
-        return RobotParams(mass_kg=presets[preset_name], name=robot)
-    if mass is None:
-        return RobotParams(mass_kg=presets["vrep"], name=robot)
-    return RobotParams(mass_kg=options(mass=mass).mass_kg, name=robot)
+        kg = presets[preset_name]
+    else:
+        kg = presets["vrep"] if mass is None else options(mass=mass).mass_kg
+    return RobotParams(mass_kg=kg, name=robot, servo=SERVO_MODELS[servo])
+
+
+servo_option = click.option(
+    "--servo",
+    type=click.Choice(list(SERVO_MODELS)),
+    default="measured",
+    show_default=True,
+    help="Servo model: the AX-12 from its measurements, or the formula servo of runs "
+    "made before them.",
+)
 
 
 mass_option_kg = mass_option("Total robot mass in kg.")

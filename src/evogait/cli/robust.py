@@ -11,6 +11,7 @@ from evogait.cli.common import (
     preset_option,
     robot_option,
     robot_params,
+    servo_option,
     workers_option,
 )
 
@@ -40,17 +41,18 @@ def _progress(done: int, total: int, what: str) -> None:
     help="Points per range in the one-at-a-time sweep (0: none).",
 )
 @workers_option
+@servo_option
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 def robustness(
     gait_spec, trials, robot, mass, preset_name, ranges_file, seed, num_cycles,
-    sensitivity_steps, workers, as_json,
+    sensitivity_steps, workers, servo, as_json,
 ) -> None:  # fmt: skip
     """Survival and speed of GAIT (built-in name or file) over randomised physics."""
     from evogait.gait import load_gait
     from evogait.robust import RandomiseConfig, load_ranges
     from evogait.robust import robustness as run_robustness
 
-    params = robot_params(mass, preset_name, robot)
+    params = robot_params(mass, preset_name, robot, servo)
     ranges = RandomiseConfig() if ranges_file is None else load_ranges(ranges_file)
     result = run_robustness(
         load_gait(gait_spec),

@@ -14,6 +14,7 @@ from evogait.cli.common import (
     preset_option,
     robot_option,
     robot_params,
+    servo_option,
     warn,
     workers_option,
 )
@@ -78,6 +79,7 @@ def model(
     show_default=True,
     help="AX-12 moving-speed register for every servo (0 = maximum, 1..1023).",
 )
+@servo_option
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 def simulate(
     gait_spec: str,
@@ -86,6 +88,7 @@ def simulate(
     preset_name: str | None,
     cycles: int,
     moving_speed: int,
+    servo: str,
     as_json: bool,
 ) -> None:
     """Play a gait on the simulated robot and print the thesis' metrics."""
@@ -97,7 +100,7 @@ def simulate(
     from evogait.sim.rollout import Simulator
     from evogait.sim.scenario import Scenario
 
-    params = robot_params(mass, preset_name, robot)
+    params = robot_params(mass, preset_name, robot, servo)
     options(cycles=cycles, moving_speed=moving_speed)
     params = replace(params, servo=replace(params.servo, moving_speed=moving_speed))
     gait = load_gait(gait_spec)
