@@ -245,3 +245,21 @@ def test_comparison_of_two_runs(tiny_run, crashed_run, tmp_path):
     lines = res["figures"]["fitness"].axes[0].get_lines()
     assert [ln.get_label() for ln in lines] == ["tiny", "crashed"]
     assert len(lines[1].get_ydata()) == len(lines[0].get_ydata()) - 1
+
+
+def test_the_report_counts_the_evaluations_and_names_the_servo_model(tiny_run, tiny_report):
+    rows = [json.loads(x) for x in (tiny_run / "metrics.jsonl").read_text().splitlines()]
+    total = sum(r["num_evals"] for r in rows)
+    text = tiny_report["index"].read_text()
+    assert f"Each individual on the nominal robot: {total} evaluations logged." in text
+    assert "measured servo model" in text
+
+
+def test_robust_evaluations_are_k_rollouts_per_individual():
+    from evogait.evolve.config import parse_config
+    from evogait.viz.report import _evaluations
+
+    cfg = parse_config({"robust": {"trials": 4, "aggregate": "cvar", "level": 0.5}})
+    rows = [{"num_evals": 10, "trials": 4, "evaluations": 40}] * 3
+    text = _evaluations(cfg, rows)
+    assert "same 4 random variants" in text and "cvar 0.5" in text and "120 evaluations" in text

@@ -76,8 +76,8 @@ def reproduction_notes(results: Sequence[GaitResult]) -> list[str]:
     notes = []
     for r in results:
         logged = r.entry.logged
-        if not logged:
-            continue
+        if not logged or logged.get("trials"):
+            continue  # robust runs log aggregates over K variants, not the nominal robot
         diffs = [
             f"{k} {r.metrics[k]:.4f} vs logged {logged[k]:.4f}"
             for k in ("distance_m", "abs_m", "fitness")

@@ -102,6 +102,21 @@ def _run_entries(run: RunData) -> tuple[list[GaitEntry], list[tuple[int, int]]]:
     return entries, pairs
 
 
+def _evaluations(cfg, rows: list[dict]) -> str:
+    """How the run evaluated, and how many rollouts it logged (K per individual)."""
+    total = sum(int(r.get("evaluations", r.get("num_evals", 0)) or 0) for r in rows)
+    rb = cfg.robust
+    if not rb.trials:
+        return f"Each individual on the nominal robot: {total} evaluations logged."
+    how = rb.aggregate if rb.aggregate in ("mean", "worst") else f"{rb.aggregate} {rb.level:g}"
+    return html.escape(
+        f"Robust evaluation: each individual on the same {rb.trials} random variants per "
+        f"generation, scored by the {how} of their fitnesses minus {rb.fall_rate:g} x the "
+        f"fall rate: {total} evaluations (rollouts) logged. The table and figures show "
+        "the nominal robot; the logged numbers are the aggregates."
+    )
+
+
 def build_report(
     run_dir: str | Path,
     out_dir: str | Path | None = None,
@@ -152,7 +167,8 @@ def build_report(
         f"{cfg.simulation.num_cycles} gait cycles per evaluation, physics step "
         f"{cfg.simulation.sim_dt * 1000:g} ms, start gait "
         f"<code>{html.escape(cfg.search.init.gait)}"
-        f"</code> ({run.original.period_s:.2f} s per cycle).</p>"
+        f"</code> ({run.original.period_s:.2f} s per cycle), {cfg.simulation.servo} servo "
+        f"model. {_evaluations(cfg, run.rows)}</p>"
     )
     for note in run.notes:
         page.text(f"<p><em>Note: {html.escape(note)}</em></p>")
