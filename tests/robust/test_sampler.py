@@ -28,7 +28,10 @@ def test_trial_draws_only_from_its_own_generator():
     expected = [float(rng.uniform(0.9, 1.1)), float(rng.uniform(0.5, 1.1))]
     got = draws((5, 0, 2), 5, ranges)[4]
     assert [got["mass_scale"], got["floor_friction"]] == expected
-    assert list(got) == [*PARAMETERS, "noise_seed"]  # the noise seed is drawn last
+    # The noise seed is drawn after the goal noise, where it was before backlash joined.
+    order = list(PARAMETERS)
+    order.insert(order.index("goal_noise_rad") + 1, "noise_seed")
+    assert list(got) == order
 
 
 def test_narrowing_one_range_leaves_the_other_draws():
@@ -122,3 +125,29 @@ def test_apply_sets_voltage_stiffness_latency_com_tilt_and_noise():
     assert p.disturbance.seed == 99
     # Without noise the seed is irrelevant and not kept: the variant is the base robot.
     assert apply(base, {"noise_seed": 5}) == base
+
+
+def test_a_range_added_later_leaves_the_earlier_draws_alone():
+    # backlash_rad joined after the others: every other value, the noise seed included,
+    # is what it was before (the first 15 parameters and the seed, drawn in that order).
+    ranges = RandomiseConfig()
+    rng = np.random.default_rng([2, 1, 3, 0])
+    before = [rng.uniform(*getattr(ranges, n)) if n != "compliance_slope" else
+              rng.integers(3) for n in PARAMETERS[:-1]]  # fmt: skip
+    seed = int(rng.integers(2**31))
+    got = draws((2, 1, 3), 1, ranges)[0]
+    assert got["noise_seed"] == seed and got["mass_scale"] == before[0]
+    assert got["goal_noise_rad"] == before[PARAMETERS.index("goal_noise_rad")]
+    assert got["backlash_rad"] == 0.0
+
+
+def test_backlash_gives_each_servo_a_free_play_hinge():
+    p = apply(RobotParams(), {"backlash_rad": 0.01})
+    m = build_model(p)
+    assert p.servo.backlash_rad == 0.01 and m.nv == build_model(RobotParams()).nv + 18
+    j = (
+        m.joint("r_shoulder_pitch_backlash")
+        if "r_shoulder_pitch" in p.spec.joint_names
+        else (m.joint(p.spec.joint_names[0] + "_backlash"))
+    )
+    np.testing.assert_allclose(m.jnt_range[j.id], [-0.005, 0.005])

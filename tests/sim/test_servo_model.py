@@ -223,3 +223,29 @@ def test_a_gaits_own_compliance_reaches_the_simulated_robot():
     with Simulator(num_threads=1) as sim:
         soft, stiff = sim.run([gait, _ramp()], Scenario(num_cycles=1))
     assert not np.array_equal(soft.qpos[:, 0], stiff.qpos[:, 0])  # servo 1 is softer
+
+
+def test_backlash_is_free_play_of_half_the_backlash_either_way():
+    b = 0.01
+    p = RobotParams(servo=ServoParams(backlash_rad=b))
+    model = build_model(p)
+    data = mujoco.MjData(model)
+    spec = p.spec
+    name = spec.joint_names[0]
+    play = model.joint(name + "_backlash")
+    q = pose.ready_pose_rad(spec)
+    for frac, engaged in ((0.0, False), (0.8, False), (-0.8, False), (1.2, True), (-1.2, True)):
+        data.qpos[:] = pose.place_on_floor(model, q, spec)
+        data.qpos[play.qposadr[0]] = frac * b / 2
+        data.ctrl[:] = ctrl_of(q)
+        mujoco.mj_forward(model, data)
+        limits = [
+            i
+            for i in range(data.nefc)
+            if data.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT
+            and data.efc_id[i] == play.id
+        ]
+        assert bool(limits) == engaged, frac
+        # The servo acts on its gear; nothing drives the link side inside the gap.
+        assert data.qfrc_actuator[play.dofadr[0]] == 0.0
+    assert model.nv == build_model(RobotParams()).nv + spec.num_servos

@@ -44,7 +44,7 @@ from evogait.gait.original import PHASE_UNITS_PER_CYCLE
 from evogait.robot import DEFAULT_ROBOT
 from evogait.robot.params import MAX_MASS_KG, MIN_MASS_KG, MassKg  # noqa: F401 (re-exported)
 from evogait.robust.aggregate import RobustConfig
-from evogait.robust.config import RandomiseConfig
+from evogait.robust.config import ADDED_RANGES, RandomiseConfig
 from evogait.section import Section
 from evogait.sim.config import (  # noqa: F401 (re-exported)
     MAX_CYCLES,
@@ -345,6 +345,9 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     sim = out.get("simulation")
     if isinstance(sim, Mapping) and "servo" not in sim:
         out["simulation"] = {**sim, "servo": OLD_SERVO}
+    ranges = out.get("randomise")
+    if isinstance(ranges, Mapping):
+        out["randomise"] = {**{k: list(v) for k, v in ADDED_RANGES.items()}, **ranges}
     if "robust" not in out:
         out["robust"] = OFF_SECTIONS["robust"]().model_dump(mode="json")
         if "randomise" not in out:

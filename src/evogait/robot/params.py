@@ -126,6 +126,13 @@ class ServoParams:
     bus directly, so the USB latency (14-20 ms) of a PC does not add [V]/[E]."""
     quantise_goals: bool = True
     """Goals are whole ticks (the Goal Position register is an integer) [V]."""
+    backlash_rad: float = 0.0
+    """Gear backlash: the link's free play around the gear, in total. No AX-12 figure is
+    published (all-plastic gears); Webots uses 0.01 rad for the MX-28 [E]. So 0 by
+    default, and [0, 0.01] is the range to randomise. With backlash the model gets a
+    second hinge per servo, on the link side of the first, limited to +-backlash/2 and
+    with no inertia of its own; the servo's loop closes on the gear side (the recorded
+    joint angles are the gear's, within backlash/2 of the link's)."""
     armature_kgm2: float = 0.005
     """Reflected rotor inertia [E]: a ~8e-8 kg*m^2 cored-motor rotor times the 254:1 gear
     squared (Rhoban measured 0.0011 for the XL-320, 0.0117 for the MX-64). It also keeps

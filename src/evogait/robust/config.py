@@ -102,10 +102,21 @@ class RandomiseConfig(Section):
     """Largest start-pose error per joint (absolute, rad; about 2 ticks) [E]."""
     goal_noise_rad: _interval(0.0, 0.1) = (0.0, 0.005)
     """Standard deviation of the noise on every goal (absolute, rad; about a tick) [E]."""
+    backlash_rad: _interval(0.0, 0.05) = (0.0, 0.0)
+    """Gear backlash, the link's total free play (absolute, rad). No AX-12 figure exists,
+    so none by default; [0, 0.01] spans Webots' MX-28 figure [E]. A variant with
+    backlash simulates about 1.5x slower (a second hinge per servo)."""
 
 
 PARAMETERS: tuple[str, ...] = tuple(RandomiseConfig.model_fields)
-"""Names of the randomised parameters, in the order a variant draws them."""
+"""Names of the randomised parameters, in the order a variant draws them. The order is
+frozen: a parameter added later draws after the ones before it, so configs made before
+it draw the same variants."""
+NOISE_SEED_AFTER = "goal_noise_rad"
+"""The variant's noise seed is drawn right after this parameter (where it was last before
+``backlash_rad`` joined)."""
+ADDED_RANGES: dict[str, tuple[float, float]] = {"backlash_rad": (0.0, 0.0)}
+"""Ranges added after robust runs were written without them, with what those runs did."""
 
 
 def parse_ranges(data: Any, source: str) -> RandomiseConfig:

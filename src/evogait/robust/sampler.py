@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from evogait.robot.params import Disturbance, RobotParams, with_mass
-from evogait.robust.config import PARAMETERS, RandomiseConfig, RangesError
+from evogait.robust.config import NOISE_SEED_AFTER, PARAMETERS, RandomiseConfig, RangesError
 
 
 def nominal(base: RobotParams) -> dict[str, Any]:
@@ -44,6 +44,7 @@ def nominal(base: RobotParams) -> dict[str, Any]:
         "init_pose_noise_rad": base.disturbance.init_pose_noise_rad,
         "goal_noise_rad": base.disturbance.goal_noise_rad,
         "noise_seed": base.disturbance.seed,
+        "backlash_rad": base.servo.backlash_rad,
     }
 
 
@@ -63,6 +64,7 @@ def apply(base: RobotParams, values: dict[str, Any]) -> RobotParams:
         supply_voltage_v=float(v["supply_voltage_v"]),
         stiffness_scale=float(v["stiffness_scale"]),
         latency_s=float(v["latency_s"]),
+        backlash_rad=float(v["backlash_rad"]),
     )
     noise = Disturbance(float(v["init_pose_noise_rad"]), float(v["goal_noise_rad"]))
     if noise.active:  # the seed matters only with noise: without, the base robot exactly
@@ -97,7 +99,8 @@ def draw(rng: np.random.Generator, ranges: RandomiseConfig) -> dict[str, Any]:
             out[name] = int(spec[int(rng.integers(len(spec)))])
         else:
             out[name] = float(rng.uniform(spec[0], spec[1]))
-    out["noise_seed"] = int(rng.integers(2**31))
+        if name == NOISE_SEED_AFTER:
+            out["noise_seed"] = int(rng.integers(2**31))
     return out
 
 

@@ -32,6 +32,13 @@ if TYPE_CHECKING:
 # Type A leg segment lengths the link boxes below are drawn for; other builds stretch them.
 _SHIN_LENGTH_M = 0.071
 
+BACKLASH_SUFFIX = "_backlash"
+"""Name suffix of a servo's free-play hinge (only in models with backlash)."""
+BACKLASH_ARMATURE = 1e-4
+"""A free-play hinge's own inertia, 2 % of the gear's: it keeps the joint regular."""
+# Its stops: a stiff, nearly hard limit (MuJoCo's default limit lets a loaded ankle
+# sink 50x past a 2.5 mrad stop; this one, 15 %, measured on the standing robot).
+
 # Collision groups: bit 0 floor, bit 1 right leg, bit 2 left leg, bit 3 torso and arms.
 # The legs collide with the floor and with each other; torso and arms only with the floor.
 _FLOOR = (1, 15)
@@ -70,12 +77,23 @@ def _box(name: str, pos, size, rgba: str, group: tuple[int, int], extra: str = "
     )
 
 
-def _joint(spec: RobotSpec, servo_id: int) -> str:
+def _joint(p: RobotParams, servo_id: int) -> str:
+    """The servo's hinge; with backlash, a second hinge on the same axis after it: the
+    link's free play of +-backlash/2 around the gear (``ServoParams.backlash_rad``)."""
+    spec, backlash_rad = p.spec, p.servo.backlash_rad
     (i,) = spec.index([servo_id])
     name = spec.joint_names[i]
     lo, hi = units.servo_range_rad(np.array([servo_id]), robot=spec)
     axis = _v(*spec.joint_axes[i])
-    return f'<joint name="{name}" axis="{axis}" range="{lo[0]:.10g} {hi[0]:.10g}"/>'
+    out = f'<joint name="{name}" axis="{axis}" range="{lo[0]:.10g} {hi[0]:.10g}"/>'
+    if backlash_rad > 0:
+        half = backlash_rad / 2
+        out += (
+            f'<joint name="{name}{BACKLASH_SUFFIX}" axis="{axis}" range="{-half:.10g} '
+            f'{half:.10g}" damping="0" armature="{BACKLASH_ARMATURE:.10g}" frictionloss="0" '
+            f'solreflimit="{2 * p.sim_dt:.10g} 1" solimplimit="0.99 0.999 0.001"/>'
+        )
+    return out
 
 
 def create_torso(p: RobotParams) -> str:
@@ -98,22 +116,21 @@ def create_torso(p: RobotParams) -> str:
 
 def create_arm(p: RobotParams, side: str) -> str:
     """Shoulder pitch (1/2) -> shoulder roll (3/4) -> elbow (5/6) -> hand."""
-    spec = p.spec
     s = -1.0 if side == "r" else 1.0
     ids = (1, 3, 5) if side == "r" else (2, 4, 6)
     k = p.mass_scale
     m = {n: v * k for n, v in ARM_LINK_MASSES.items()}
     return f"""
 <body name="{side}_shoulder" pos="{_v(0, s * 0.032, 0)}">
-  {_joint(spec, ids[0])}
+  {_joint(p, ids[0])}
   {_inertial(m["shoulder_bracket"], (0.007, s * 0.022, 0), (0.025, 0.044, 0.03))}
   {_box(f"{side}_shoulder_g", (0.007, s * 0.022, 0), (0.025, 0.044, 0.03), _FRAME_RGBA, _UPPER)}
   <body name="{side}_upper_arm" pos="{_v(0.014, s * 0.044, 0)}">
-    {_joint(spec, ids[1])}
+    {_joint(p, ids[1])}
     {_inertial(m["upper_arm"], (0, s * 0.034, 0), (0.035, 0.0675, 0.032))}
     {_box(f"{side}_upper_arm_g", (0, s * 0.034, 0), (0.035, 0.0675, 0.032), _SERVO_RGBA, _UPPER)}
     <body name="{side}_forearm" pos="{_v(0, s * 0.0675, 0)}">
-      {_joint(spec, ids[2])}
+      {_joint(p, ids[2])}
       {_inertial(m["forearm"], (0, s * 0.04, 0), (0.032, 0.10, 0.035))}
       {_box(f"{side}_forearm_g", (0, s * 0.05, 0), (0.03, 0.10, 0.03), _FRAME_RGBA, _UPPER)}
     </body>
@@ -145,23 +162,23 @@ def create_leg(p: RobotParams, side: str, leg: LegBuild = TYPE_A) -> str:
     friction = f' friction="{p.floor_friction:.10g} 0.005 0.0001"'
     return f"""
 <body name="{side}_hip_yaw" pos="{_v(0, s * 0.0385, -0.0655)}">
-  {_joint(spec, ids[0])}
+  {_joint(p, ids[0])}
   {_inertial(m["hip_yaw_bracket"], (0, 0, -0.025), (0.03, 0.035, 0.05))}
   <body name="{side}_hip" pos="0 0 -0.05">
-    {_joint(spec, ids[1])}
-    {_joint(spec, ids[2])}
+    {_joint(p, ids[1])}
+    {_joint(p, ids[2])}
     {_inertial(m["hip_block"], (-0.008, 0, 0), (0.05, 0.035, 0.04))}
     {_box(f"{side}_hip_g", (-0.008, 0, 0), (0.05, 0.035, 0.04), _SERVO_RGBA, grp)}
     <body name="{side}_thigh" pos="0 0 0">
       {_inertial(m["thigh"], (-0.007, 0, -thigh / 2), (0.03, 0.035, thigh))}
       {_box(f"{side}_thigh_g", (-0.007, 0, -0.04 * tz), (0.028, 0.036, 0.05 * tz), _FRAME, grp)}
       <body name="{side}_shin" pos="{_v(-0.0145, 0, -thigh)}">
-        {_joint(spec, ids[3])}
+        {_joint(p, ids[3])}
         {_inertial(m["shin"], (0.005, 0, -0.03 * sz), (0.035, 0.035, 0.05 * sz))}
         {_box(f"{side}_shin_g", (0.007, 0, -0.035 * sz), (0.035, 0.036, 0.05 * sz), _SERVO, grp)}
         <body name="{side}_ankle" pos="{_v(0.0145, 0, -shin)}">
-          {_joint(spec, ids[4])}
-          {_joint(spec, ids[5])}
+          {_joint(p, ids[4])}
+          {_joint(p, ids[5])}
           {_inertial(m["ankle_block"], (-0.008, 0, 0), (0.05, 0.035, 0.04))}
           {_box(f"{side}_ankle_g", (-0.008, 0, 0.005), (0.05, 0.035, 0.035), _SERVO_RGBA, grp)}
           <body name="{side}_foot" pos="0 0 0">
