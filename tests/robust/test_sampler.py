@@ -151,3 +151,12 @@ def test_backlash_gives_each_servo_a_free_play_hinge():
         else (m.joint(p.spec.joint_names[0] + "_backlash"))
     )
     np.testing.assert_allclose(m.jnt_range[j.id], [-0.005, 0.005])
+
+
+def test_scales_multiply_the_base_robots_own_values():
+    from evogait.robot.params import FORMULA_SERVO
+
+    base = RobotParams(servo=FORMULA_SERVO)
+    p = apply(base, {"stiffness_scale": 0.8, "stall_torque_scale": 0.5})
+    assert p.servo.stiffness_scale == pytest.approx(FORMULA_SERVO.stiffness_scale * 0.8)
+    assert p.servo.kp_nm_per_rad == pytest.approx(1.5 / (32 * RAD_PER_TICK) * 0.8 * 0.5)

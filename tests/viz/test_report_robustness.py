@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from evogait.errors import InputError
+from evogait.evolve.config import parse_config
 from evogait.evolve.runner import load_run_config
 from evogait.gait import load_gait, original_gait
 from evogait.robust import RandomiseConfig, robustness
@@ -193,21 +194,9 @@ def test_library_refuses_a_bad_trial_count(tiny_run, tmp_path):
             build_report(tiny_run, tmp_path / "r", video=False, robustness_trials=bad)
 
 
-def test_ranges_come_from_the_run_config_when_it_has_them(tmp_path):
-    (tmp_path / "config.json").write_text(json.dumps({"name": "x"}))
-    run = SimpleNamespace(config=SimpleNamespace(), run_dir=tmp_path)
-    assert vrob.run_ranges(run) == (RandomiseConfig(), False)
-    # A [randomise] table in config.json: its ranges; other settings of it are ignored.
-    table = {"floor_friction": [0.6, 0.7], "compliance_slope": [32], "num_variants": 4}
-    (tmp_path / "config.json").write_text(json.dumps({"randomise": table}))
-    ranges, own = vrob.run_ranges(run)
-    assert own and ranges.floor_friction == (0.6, 0.7) and ranges.compliance_slope == (32,)
-    assert ranges.mass_scale == RandomiseConfig().mass_scale
-    # A parsed section on the config wins.
+def test_a_robust_run_is_tested_on_its_own_ranges_any_other_on_the_defaults():
     mine = RandomiseConfig(mass_scale=(1.0, 1.0))
-    assert vrob.run_ranges(
-        SimpleNamespace(config=SimpleNamespace(randomise=mine), run_dir=tmp_path)
-    ) == (mine, True)
-    (tmp_path / "config.json").write_text(json.dumps({"randomise": {"mass_scale": [2, 1]}}))
-    with pytest.raises(InputError, match="mass_scale"):
-        vrob.run_ranges(run)
+    robust = parse_config({"robust": {"trials": 2}, "randomise": mine.model_dump(mode="json")})
+    assert vrob.run_ranges(SimpleNamespace(config=robust)) == (mine, True)
+    nominal = parse_config({"randomise": mine.model_dump(mode="json")})  # decides nothing
+    assert vrob.run_ranges(SimpleNamespace(config=nominal)) == (RandomiseConfig(), False)

@@ -1,7 +1,8 @@
 """Gait representations (thesis section 3.4), their registry, built-ins and gait files.
 
 ``GAITS`` maps each representation's ``name`` to its class; ``BUILTIN_GAITS`` maps
-built-in gait names to factories; ``load_gait`` resolves either a built-in name or a
+built-in gait names to factories ("original", the thesis' start gait; "robust", the
+robust-evolved 1.7 kg gait of issue 11); ``load_gait`` resolves either a built-in name or a
 gait-file path.
 """
 
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from importlib import resources
 from pathlib import Path
 
 from evogait.gait.base import Gait, short_repr
@@ -33,7 +35,20 @@ GAITS: dict[str, type[Gait]] = {
     "fourier": FourierGait,
 }
 
-BUILTIN_GAITS: dict[str, Callable[[], Gait]] = {"original": original_gait}
+ROBUST_GAIT_FILE = "data/robust.json"
+"""The built-in ``robust`` gait, a gait file in this package; its ``meta.made_by`` says
+how it was made (config, seed, evogait version, run)."""
+
+
+def robust_gait() -> Gait:
+    """The robust-evolved 1.7 kg gait: the best of ``experiments/robust_curriculum.toml``
+    (seed 0), every individual scored on 5 random variants of the robot (issue 11)."""
+    ref = resources.files(__name__).joinpath(ROBUST_GAIT_FILE)
+    with resources.as_file(ref) as path:
+        return load_gait_file(path)
+
+
+BUILTIN_GAITS: dict[str, Callable[[], Gait]] = {"original": original_gait, "robust": robust_gait}
 
 
 def load_gait(spec: str | os.PathLike[str]) -> Gait:

@@ -14,9 +14,21 @@ from evogait.robust.config import (
     load_ranges,
     parse_ranges,
 )
-from evogait.robust.robustness import robustness
 from evogait.robust.sampler import apply, draws, nominal, variants
 from evogait.robust.stats import quantiles, wilson_interval
+
+
+def __getattr__(name: str):  # noqa: ANN202
+    # ``robustness`` simulates, so it imports mujoco: loaded on first use, so that the
+    # configs (which import this package) leave the choice of GL backend to the video.
+    if name == "robustness":
+        from evogait.robust.robustness import robustness
+
+        # Importing the submodule bound its name here; the function takes it back.
+        globals()["robustness"] = robustness
+        return robustness
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "COMPLIANCE_SLOPES",

@@ -35,7 +35,7 @@ def nominal(base: RobotParams) -> dict[str, Any]:
         "armature_scale": 1.0,
         "gear_friction_scale": 1.0,
         "supply_voltage_v": base.servo.supply_voltage_v,
-        "stiffness_scale": base.servo.stiffness_scale,
+        "stiffness_scale": 1.0,
         "latency_s": base.servo.latency_s,
         "torso_com_x_m": base.torso_com_offset_m[0],
         "torso_com_y_m": base.torso_com_offset_m[1],
@@ -62,7 +62,7 @@ def apply(base: RobotParams, values: dict[str, Any]) -> RobotParams:
         armature_kgm2=servo.armature_kgm2 * v["armature_scale"],
         frictionloss_nm=servo.frictionloss_nm * v["gear_friction_scale"],
         supply_voltage_v=float(v["supply_voltage_v"]),
-        stiffness_scale=float(v["stiffness_scale"]),
+        stiffness_scale=servo.stiffness_scale * float(v["stiffness_scale"]),
         latency_s=float(v["latency_s"]),
         backlash_rad=float(v["backlash_rad"]),
     )

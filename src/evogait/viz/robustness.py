@@ -9,7 +9,6 @@ stage's mass on the run's robot, played on N random variants drawn from the run'
 from __future__ import annotations
 
 import html
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -17,9 +16,9 @@ from typing import Any
 from evogait.errors import InputError
 from evogait.evolve.config import RunConfig
 from evogait.robot.params import RobotParams
-from evogait.robust import PARAMETERS, RandomiseConfig, parse_ranges, robustness
+from evogait.robust import PARAMETERS, RandomiseConfig, robustness
 from evogait.viz.page import ProgressFn, step
-from evogait.viz.rundata import GaitEntry, RunData, RunReadError, original_entry
+from evogait.viz.rundata import GaitEntry, RunData, original_entry
 
 MAX_REPORT_TRIALS = 1000
 """Most random variants per gait a report plays (each is one rollout)."""
@@ -62,38 +61,17 @@ def check_trials(trials: int) -> int:
     return trials
 
 
-def _randomise_section(run: RunData) -> Any:
-    """The run's ``randomise`` section as its config holds it, or None."""
-    section = getattr(run.config, "randomise", None)
-    if section is not None:
-        return section
-    try:
-        raw = json.loads((run.run_dir / "config.json").read_bytes())
-    except (OSError, ValueError, RecursionError):
-        return None
-    return raw.get("randomise") if isinstance(raw, dict) else None
-
-
 def run_ranges(run: RunData) -> tuple[RandomiseConfig, bool]:
-    """The run's ``[randomise]`` ranges, and whether they are the run's own.
+    """The ranges to test with, and whether they are the run's own.
 
-    Read defensively, since runs without randomised evaluation have no such section: a
-    ``randomise`` attribute of the parsed config, else the ``randomise`` table of
-    config.json (only its range keys; other settings of the section are ignored), else
-    the defaults ``RandomiseConfig()``. RunReadError (one line) for a bad range.
+    A run that evaluated on random variants (``robust.trials`` > 0) is tested on its own
+    ``[randomise]`` ranges; any other run on the defaults ``RandomiseConfig()`` (its
+    section, if any, decided nothing).
     """
-    section = _randomise_section(run)
-    if section is None:
-        return RandomiseConfig(), False
-    if isinstance(section, RandomiseConfig):
-        return section, True
-    if not isinstance(section, Mapping):
-        section = section.model_dump(mode="json") if hasattr(section, "model_dump") else {}
-    ranges = {k: v for k, v in section.items() if k in PARAMETERS}
-    try:
-        return parse_ranges(ranges, f"{run.run_dir / 'config.json'}: randomise"), True
-    except InputError as exc:
-        raise RunReadError(str(exc)) from None
+    cfg = run.config
+    if cfg.robust.trials > 0:
+        return cfg.randomise, True
+    return RandomiseConfig(), False
 
 
 def robustness_entries(run: RunData) -> list[GaitEntry]:
