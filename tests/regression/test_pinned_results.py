@@ -1,15 +1,17 @@
-"""Results pinned before the design step (issue 10): redesigns must not change a number.
+"""Pinned results: redesigns must not change a number.
 
-The files in data/ were made by evogait at commit 34c1861 (before issues 9 and 10):
-the quick default's best gait and log, a two-stage curriculum's stage bests and log,
-``simulate --json`` of the original gait at 0.58 and 1.7 kg, and the CM-530 and .mtn
-exports of the original gait. Each test re-makes one and compares it exactly: bytes for
-files, equality for JSON numbers (no tolerance: evaluation is deterministic).
+The files in data/ are re-made and compared exactly (bytes for files, equality for JSON
+numbers; no tolerance: evaluation is deterministic):
 
-One pinned number was changed on purpose since: ``cycle_continuity_rad`` of ``simulate``
-(issue 10: continuity is computed one way, as evaluation does, on the 40-column genome
-grid; 0.22982567841358228 -> 0.21265239847455092 for the original gait at both masses,
-which sampled 256 columns before).
+- ``sim_058.json`` / ``sim_170.json``: ``simulate --json`` of the original gait at 0.58
+  and 1.7 kg made by evogait at commit 34c1861, before issues 9-11. They now pin the
+  formula servo (``FORMULA_SERVO``): the three-actuator servo of issue 11 with the old
+  law's parameters reproduces them exactly. One number was changed on purpose in issue
+  10: ``cycle_continuity_rad`` (computed one way, on the 40-column genome grid;
+  0.22982567841358228 -> 0.21265239847455092).
+- ``*_servo.json``, the curriculum hand-over and the quick default: re-made when issue 11
+  replaced the servo model by the measured one (quick default best +0.6387 -> +0.6807);
+  the CM-530 and .mtn exports of the original are unchanged since 34c1861.
 """
 
 from __future__ import annotations
@@ -97,4 +99,4 @@ def test_quick_default(tmp_path):
     assert (run / "best.json").read_bytes() == (DATA / "quick_best.json").read_bytes()
     pinned = json.loads((DATA / "quick_rows.json").read_text())
     assert rows(run) == pinned
-    assert pinned[-1]["best_fitness"] == 0.6386817324231492
+    assert pinned[-1]["best_fitness"] == 0.6807127285816283
