@@ -257,9 +257,10 @@ class RobotParams:
     foot_x_offset_m: float = 0.0
     """Sole centre ahead of the ankle axis; TYPEA-URDF centres it (DXYDAS: -16 mm) [E]."""
     sim_dt: float = 0.0025
-    """Physics time step in s. At 2.5 ms a population of 100 ranks like at 1 ms
-    (Spearman 0.974-0.996 on the light and heavy model, as close as a 1e-4 friction
-    change at 1 ms: 0.978-0.999); 4 ms falls to 0.919 (benchmarks/timestep_study.py)."""
+    """Physics time step in s. With the measured servo, a population of 40 ranks at
+    2.5 ms like at 1 ms (Spearman 0.989-0.994 on the light and heavy model, just under
+    a 1e-4 friction change at 1 ms: 0.995-0.999); 4 ms falls to 0.902
+    (benchmarks/timestep_study.py; the formula servo: 0.974-0.996 vs 0.978-0.999)."""
 
     torso_com_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Shift of the torso's centre of mass (battery, CM-530) from its estimate, m. The

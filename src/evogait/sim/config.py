@@ -56,8 +56,8 @@ class SimulationConfig(Section):
     moving_speed: MovingSpeed = 0
     """AX-12 moving-speed register during evaluation (0 = maximum)."""
     sim_dt: SimDt = 0.0025
-    """Physics step in s; 2.5 ms keeps the fitness ranking of 1 ms (Spearman >= 0.974,
-    benchmarks/timestep_study.py)."""
+    """Physics step in s; 2.5 ms keeps the fitness ranking of 1 ms (Spearman >= 0.989
+    with the measured servo, >= 0.974 with the formula one; benchmarks/timestep_study.py)."""
     servo: ServoModel = "measured"
     """Servo model: 'measured' (the AX-12 from its measurements, robot/params.py) or
     'formula' (kp = stall / slope, ideal goals: the model before issue 11; run
