@@ -4,17 +4,16 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
-from tiny_run import TINY
+from tiny_run import TINY, assert_same_run
 
 from evogait.evaluate.base import evaluate_genomes
 from evogait.evolve.checkpoint import find_latest, load_checkpoint
 from evogait.evolve.config import ConfigError, migrate_config, missing_fields, parse_config
 from evogait.evolve.problem import TickMatrix, run_eval_spec, start_gait
-from evogait.evolve.rundir import TIMING_KEYS, config_sha256, read_config
+from evogait.evolve.rundir import config_sha256, read_config
 from evogait.evolve.runner import RunDirError, create_run, run_evolution
 from evogait.robust.aggregate import aggregate_fitness
 from evogait.robust.sampler import variants
@@ -30,23 +29,6 @@ RANGES = {"floor_friction": [0.3, 1.1], "stall_torque_scale": [0.1, 0.3]}
 def robust_cfg(generations: int = 3, **kw):
     stages = [{"mass_kg": 0.58, "generations": generations}]
     return parse_config({**TINY, "stages": stages, "robust": ROBUST, "randomise": RANGES, **kw})
-
-
-def _final(run: Path):
-    state = load_checkpoint(find_latest(run))
-    best = json.loads((run / "best.json").read_text())
-    rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
-    return state, best, [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]
-
-
-def _assert_same_run(a: Path, b: Path):
-    sa, ba, ra = _final(a)
-    sb, bb, rb = _final(b)
-    np.testing.assert_array_equal(sa["population"], sb["population"])
-    np.testing.assert_array_equal(sa["fitness"], sb["fitness"])
-    assert sa["metrics"] == sb["metrics"]
-    assert ba == bb
-    assert ra == rb
 
 
 def _by_hand(cfg, genomes: np.ndarray, key: tuple[int, int, int], mass_kg: float):
@@ -106,8 +88,8 @@ def test_same_robust_result_on_threads_processes_and_any_worker_count(tmp_path):
         cfg = robust_cfg(generations=2, backend=backend, workers=workers)
         runs[backend, workers] = run = create_run(cfg, tmp_path / f"{backend}{workers}")
         run_evolution(run)
-    _assert_same_run(runs["threads", 1], runs["threads", 2])
-    _assert_same_run(runs["threads", 1], runs["processes", 2])
+    assert_same_run(runs["threads", 1], runs["threads", 2])
+    assert_same_run(runs["threads", 1], runs["processes", 2])
 
 
 def test_interrupted_robust_run_resumes_to_the_uninterrupted_result(tmp_path):
@@ -123,7 +105,7 @@ def test_interrupted_robust_run_resumes_to_the_uninterrupted_result(tmp_path):
         run_evolution(run, progress_fn=stop_after_gen_1)
     assert find_latest(run).name == "s00_g000001.npz" and not (run / "best.json").exists()
     run_evolution(run)
-    _assert_same_run(ref, run)
+    assert_same_run(ref, run)
 
 
 def error(data) -> str:

@@ -9,15 +9,13 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
-from tiny_run import TINY
+from tiny_run import TINY, assert_same_run
 
 from evogait.evolve.checkpoint import find_latest, load_checkpoint
 from evogait.evolve.config import ConfigError, FitnessConfig, parse_config
-from evogait.evolve.rundir import TIMING_KEYS
 from evogait.evolve.runner import RunDirError, create_run, run_evolution
 from evogait.fitness import fitness_of
 
@@ -111,22 +109,6 @@ def test_resume_refuses_non_runs_and_corrupt_checkpoints(tmp_path):
     assert sorted((p.name, p.read_bytes()) for p in run.rglob("*") if p.is_file()) == before
 
 
-def _final(run: Path):
-    state = load_checkpoint(find_latest(run))
-    best = json.loads((run / "best.json").read_text())
-    rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
-    return state, best, [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]
-
-
-def _assert_same_run(a: Path, b: Path):
-    sa, ba, ra = _final(a)
-    sb, bb, rb = _final(b)
-    np.testing.assert_array_equal(sa["population"], sb["population"])
-    np.testing.assert_array_equal(sa["fitness"], sb["fitness"])
-    assert ba == bb
-    assert ra == rb
-
-
 def test_elites_are_not_reevaluated_and_the_ga_improves(tmp_path):
     run = create_run(cfg_with(), tmp_path / "a")
     run_evolution(run)
@@ -142,7 +124,7 @@ def test_same_result_for_any_worker_count(tmp_path):
     b = create_run(cfg_with(workers=2), tmp_path / "b")
     run_evolution(a)
     run_evolution(b)
-    _assert_same_run(a, b)
+    assert_same_run(a, b)
 
 
 def test_curriculum_starts_each_stage_from_the_last_population(tmp_path):
@@ -187,7 +169,7 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path):
     r = subprocess.run(evolve_cli("resume", str(run)), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert killed_at < find_latest(run).name
-    _assert_same_run(ref, run)
+    assert_same_run(ref, run)
 
 
 def test_init_from_an_earlier_runs_final_population(tmp_path):
@@ -219,7 +201,7 @@ def test_processes_backend_gives_the_threads_result(tmp_path):
     b = create_run(cfg_with(backend="processes", workers=2), tmp_path / "processes")
     run_evolution(a)
     run_evolution(b)
-    _assert_same_run(a, b)
+    assert_same_run(a, b)
     rows = [json.loads(x) for x in (b / "metrics.jsonl").read_text().splitlines()]
     assert {r["backend"] for r in rows} == {"processes"}
 
@@ -237,7 +219,7 @@ def test_interrupted_on_threads_resumed_on_processes_equals_uninterrupted(tmp_pa
         run_evolution(run, progress_fn=stop_after_gen_1)
     assert find_latest(run).name == "s00_g000001.npz" and not (run / "best.json").exists()
     run_evolution(run, execution={"backend": "processes", "workers": 2})
-    _assert_same_run(ref, run)
+    assert_same_run(ref, run)
 
 
 def test_a_config_json_without_every_field_is_refused(tmp_path):

@@ -1,4 +1,15 @@
-"""The tiny run the runner and run-directory tests share (a few seconds on 2 cores)."""
+"""The tiny run the runner and run-directory tests share (a few seconds on 2 cores), and
+how two finished runs are compared."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from evogait.evolve.checkpoint import find_latest, load_checkpoint
+from evogait.evolve.rundir import TIMING_KEYS
 
 # 8 individuals, 1 cycle of a gait played 3x faster than the default, 4 generations.
 TINY = {
@@ -10,3 +21,22 @@ TINY = {
     "init": {"seconds_per_phase": 0.3},
     "stages": [{"mass_kg": 0.58, "generations": 4}],
 }
+
+
+def final(run: Path):
+    """(newest checkpoint, best.json, log rows without timing) of a finished run."""
+    state = load_checkpoint(find_latest(run))
+    best = json.loads((run / "best.json").read_text())
+    rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
+    return state, best, [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]
+
+
+def assert_same_run(a: Path, b: Path) -> None:
+    """Two runs ended bit-identically: population, fitness, metrics, best gait, log."""
+    sa, ba, ra = final(a)
+    sb, bb, rb = final(b)
+    np.testing.assert_array_equal(sa["population"], sb["population"])
+    np.testing.assert_array_equal(sa["fitness"], sb["fitness"])
+    assert sa["metrics"] == sb["metrics"]
+    assert ba == bb
+    assert ra == rb

@@ -30,11 +30,10 @@ def test_zero_width_ranges_repeat_the_nominal_rollout(zero_ranges):
 def test_a_gait_that_falls_nominally_survives_nowhere(zero_ranges):
     # The original gait falls in its second cycle on the 1.7 kg robot with the formula servo.
     base = replace(preset("physical"), servo=FORMULA_SERVO)
-    sv = FORMULA_SERVO
+    sv = FORMULA_SERVO  # zero-width at its absolute values (scales stay 1)
     at_base = zero_ranges.model_copy(
         update={
             "supply_voltage_v": (sv.supply_voltage_v,) * 2,
-            "stiffness_scale": (sv.stiffness_scale,) * 2,
             "latency_s": (sv.latency_s,) * 2,
         }
     )
