@@ -1,0 +1,286 @@
+"""Recordings of a real (or emulated) robot: what was sent, what the servos reported, when.
+
+A recording is data only: a versioned JSON document, validated when it is read (one
+line and ``RecordingError`` for anything wrong, never a traceback). ``evogait record``
+writes it; ``evogait identify`` fits the simulator to it.
+
+Layout (every array is a JSON list, row-major; times in s from the start, monotonic):
+
+    {"format": "evogait-recording", "format_version": 1,
+     "robot": "bioloid-a", "kind": "gait" | "step",
+     "servo_ids": [1, ..., 18],            # servos commanded, in the goal columns' order
+     "sampled_ids": [7, 9, ...],           # servos read, in the sample columns' order
+     "goal_t_s": [...],                    # (G,) when each goal row was sent
+     "goal_ticks": [[...], ...],           # (G, len(servo_ids)) goal positions sent
+     "goal_slope": [...],                  # (G,) compliance slope in force (ticks)
+     "sample_t_s": [[...], ...],           # (S, len(sampled_ids)) when each read returned
+     "position_ticks": [[...], ...],       # (S, k) present position (address 36)
+     "speed": [[...], ...] | null,         # (S, k) present speed, signed units (38)
+     "load": [[...], ...] | null,          # (S, k) present load, signed units (40)
+     "voltage_v": [[...], ...] | null,     # (S, k) supply voltage (42), NaN written as null
+     "mass_kg": 1.7 | null,
+     "calibration": {...},                 # the calibration file's content used
+     "settings": {...}}                    # free-form: gait, cycles, baud, rates, test ...
+
+Example:
+  >>> rec = Recording(robot="bioloid-a", kind="step", servo_ids=(1,), sampled_ids=(1,),
+  ...     goal_t_s=np.array([0.0]), goal_ticks=np.array([[512]]), goal_slope=np.array([32]),
+  ...     sample_t_s=np.array([[0.01]]), position_ticks=np.array([[511]]))
+  >>> recording_from_dict(recording_to_dict(rec)).position_ticks.tolist()
+  [[511]]
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evogait.atomic import atomic_write_text
+from evogait.errors import InputError
+from evogait.gait.file import read_text_file
+from evogait.hardware.errors import HardwareError
+from evogait.robot import ROBOTS
+from evogait.units import TICKS_MAX
+
+FORMAT = "evogait-recording"
+FORMAT_VERSION = 1
+KINDS = ("gait", "step")
+SLOPES = (2, 4, 8, 16, 32, 64, 128)
+MAX_RECORDING_BYTES = 256 * 1024 * 1024
+"""Largest recording file read (an hour of 18 servos at 50 Hz is about 60 MB)."""
+MAX_ROWS = 2_000_000
+"""Most goal or sample rows."""
+
+
+class RecordingError(HardwareError, InputError):
+    """A recording that cannot be used; the message is one line naming the field."""
+
+
+@dataclass(frozen=True)
+class Recording:
+    """One recording session (see the module docstring for the meaning of each field)."""
+
+    robot: str
+    kind: str
+    servo_ids: tuple[int, ...]
+    sampled_ids: tuple[int, ...]
+    goal_t_s: np.ndarray
+    goal_ticks: np.ndarray
+    goal_slope: np.ndarray
+    sample_t_s: np.ndarray
+    position_ticks: np.ndarray
+    speed: np.ndarray | None = None
+    load: np.ndarray | None = None
+    voltage_v: np.ndarray | None = None
+    mass_kg: float | None = None
+    calibration: Mapping[str, Any] = field(default_factory=dict)
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_recording(self)
+
+    @property
+    def duration_s(self) -> float:
+        """Time from the first goal to the last sample."""
+        return float(max(self.goal_t_s[-1], np.nanmax(self.sample_t_s)) - self.goal_t_s[0])
+
+    @property
+    def sample_rate_hz(self) -> float:
+        """Full samples (every sampled servo read once) per second."""
+        if self.sample_t_s.shape[0] < 2:
+            return 0.0
+        span = float(self.sample_t_s[-1, -1] - self.sample_t_s[0, 0])
+        return (self.sample_t_s.shape[0] - 1) / span if span > 0 else 0.0
+
+
+def _fail(field_name: str, why: str) -> RecordingError:
+    return RecordingError(f"recording: {field_name}: {why}")
+
+
+def _ids(value: Any, name: str, robot: str) -> tuple[int, ...]:
+    known = set(ROBOTS[robot].servo_ids)
+    if (
+        not isinstance(value, list | tuple)
+        or not value
+        or any(isinstance(v, bool) or not isinstance(v, int | np.integer) for v in value)
+    ):
+        raise _fail(name, "must be a non-empty list of servo IDs")
+    out = tuple(int(v) for v in value)
+    if len(set(out)) != len(out) or not set(out) <= known:
+        raise _fail(name, f"must be distinct servo IDs of {robot}")
+    return out
+
+
+def _array(value: Any, name: str, shape: tuple[int | None, ...], nullable: bool = False):
+    """A float array of ``shape`` (None = any length) with finite values (NaN if nullable)."""
+    if value is None:
+        return None
+    try:
+        arr = np.array(
+            [[math.nan if x is None else x for x in row] for row in value]
+            if len(shape) == 2 and nullable
+            else value,
+            dtype=float,
+        )
+    except (TypeError, ValueError):
+        raise _fail(name, "must be an array of numbers") from None
+    if arr.ndim != len(shape) or any(
+        s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)
+    ):
+        raise _fail(name, f"has shape {arr.shape}, expected {tuple(shape)}")
+    if arr.shape[0] > MAX_ROWS:
+        raise _fail(name, f"has more than {MAX_ROWS} rows")
+    bad = ~np.isfinite(arr) & ~(np.isnan(arr) if nullable else False)
+    if bad.any():
+        raise _fail(name, "must be finite")
+    return arr
+
+
+def check_recording(rec: Recording) -> None:
+    """Refuse (one line) a recording whose fields do not fit together."""
+    if rec.robot not in ROBOTS:
+        raise _fail("robot", f"unknown robot {rec.robot!r}")
+    if rec.kind not in KINDS:
+        raise _fail("kind", f"must be one of {', '.join(KINDS)}, got {rec.kind!r}")
+    g, s = rec.goal_t_s.shape[0], rec.sample_t_s.shape[0]
+    if g < 1 or s < 1:
+        raise _fail("goal_t_s", "a recording needs at least one goal and one sample")
+    if rec.goal_ticks.shape != (g, len(rec.servo_ids)):
+        raise _fail(
+            "goal_ticks", f"has shape {rec.goal_ticks.shape}, expected ({g}, {len(rec.servo_ids)})"
+        )
+    if rec.goal_slope.shape != (g,) or not set(np.unique(rec.goal_slope).astype(int)) <= set(
+        SLOPES
+    ):
+        raise _fail(
+            "goal_slope", f"must be one AX-12 slope ({', '.join(map(str, SLOPES))}) per goal row"
+        )
+    k = len(rec.sampled_ids)
+    for name in ("sample_t_s", "position_ticks", "speed", "load", "voltage_v"):
+        arr = getattr(rec, name)
+        if arr is not None and arr.shape != (s, k):
+            raise _fail(name, f"has shape {arr.shape}, expected ({s}, {k})")
+    for name, arr in (("goal_ticks", rec.goal_ticks), ("position_ticks", rec.position_ticks)):
+        if (arr < 0).any() or (arr > TICKS_MAX).any() or (arr != np.round(arr)).any():
+            raise _fail(name, f"must be whole ticks 0..{TICKS_MAX}")
+    if (np.diff(rec.goal_t_s) < 0).any() or (np.diff(rec.sample_t_s.ravel()) < 0).any():
+        raise _fail("goal_t_s", "times must not decrease")
+    if rec.mass_kg is not None and not 0.1 <= rec.mass_kg <= 10.0:
+        raise _fail("mass_kg", f"must be 0.1..10 kg, got {rec.mass_kg}")
+
+
+def recording_to_dict(rec: Recording) -> dict[str, Any]:
+    """The JSON document of a recording (NaN voltages become null)."""
+
+    def rows(arr: np.ndarray | None, as_int: bool = False) -> Any:
+        if arr is None:
+            return None
+        if as_int:
+            return np.asarray(arr).astype(int).tolist()
+        return [[None if math.isnan(x) else float(x) for x in row] for row in np.atleast_2d(arr)]
+
+    return {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "robot": rec.robot,
+        "kind": rec.kind,
+        "servo_ids": list(rec.servo_ids),
+        "sampled_ids": list(rec.sampled_ids),
+        "goal_t_s": [float(x) for x in rec.goal_t_s],
+        "goal_ticks": rows(rec.goal_ticks, True),
+        "goal_slope": [int(x) for x in rec.goal_slope],
+        "sample_t_s": rows(rec.sample_t_s),
+        "position_ticks": rows(rec.position_ticks, True),
+        "speed": rows(rec.speed, True),
+        "load": rows(rec.load, True),
+        "voltage_v": rows(rec.voltage_v),
+        "mass_kg": rec.mass_kg,
+        "calibration": dict(rec.calibration),
+        "settings": dict(rec.settings),
+    }
+
+
+_KEYS = {
+    "format", "format_version", "robot", "kind", "servo_ids", "sampled_ids", "goal_t_s",
+    "goal_ticks", "goal_slope", "sample_t_s", "position_ticks", "speed", "load",
+    "voltage_v", "mass_kg", "calibration", "settings",
+}  # fmt: skip
+
+
+def recording_from_dict(doc: Any) -> Recording:
+    """Validate a recording document; RecordingError (one line) if it cannot be used."""
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise RecordingError(f"recording: not an evogait recording (format {FORMAT!r} expected)")
+    if doc.get("format_version") != FORMAT_VERSION:
+        raise _fail("format_version", f"{doc.get('format_version')!r} is not {FORMAT_VERSION}")
+    unknown = set(doc) - _KEYS
+    if unknown:
+        raise _fail(sorted(unknown)[0], "unknown key")
+    robot = doc.get("robot")
+    if not isinstance(robot, str) or robot not in ROBOTS:
+        raise _fail("robot", f"unknown robot {robot!r}")
+    servo_ids = _ids(doc.get("servo_ids"), "servo_ids", robot)
+    sampled_ids = _ids(doc.get("sampled_ids"), "sampled_ids", robot)
+    goal_t = _array(doc.get("goal_t_s"), "goal_t_s", (None,))
+    sample_t = _array(doc.get("sample_t_s"), "sample_t_s", (None, len(sampled_ids)))
+    if goal_t is None or sample_t is None:
+        raise _fail("goal_t_s", "goal_t_s and sample_t_s are required")
+    g, s, k = goal_t.shape[0], sample_t.shape[0], len(sampled_ids)
+    goal_ticks = _array(doc.get("goal_ticks"), "goal_ticks", (g, len(servo_ids)))
+    slope = _array(doc.get("goal_slope"), "goal_slope", (g,))
+    position = _array(doc.get("position_ticks"), "position_ticks", (s, k))
+    if goal_ticks is None or slope is None or position is None:
+        raise _fail("goal_ticks", "goal_ticks, goal_slope and position_ticks are required")
+    mass = doc.get("mass_kg")
+    if mass is not None and (isinstance(mass, bool) or not isinstance(mass, int | float)):
+        raise _fail("mass_kg", "must be a number or null")
+    for key in ("calibration", "settings"):
+        if not isinstance(doc.get(key, {}), dict):
+            raise _fail(key, "must be an object")
+    return Recording(
+        robot=robot,
+        kind=str(doc.get("kind")),
+        servo_ids=servo_ids,
+        sampled_ids=sampled_ids,
+        goal_t_s=goal_t,
+        goal_ticks=goal_ticks.astype(int),
+        goal_slope=slope.astype(int),
+        sample_t_s=sample_t,
+        position_ticks=position.astype(int),
+        speed=_int_or_none(_array(doc.get("speed"), "speed", (s, k))),
+        load=_int_or_none(_array(doc.get("load"), "load", (s, k))),
+        voltage_v=_array(doc.get("voltage_v"), "voltage_v", (s, k), nullable=True),
+        mass_kg=None if mass is None else float(mass),
+        calibration=doc.get("calibration", {}),
+        settings=doc.get("settings", {}),
+    )
+
+
+def _int_or_none(arr: np.ndarray | None) -> np.ndarray | None:
+    return None if arr is None else arr.astype(int)
+
+
+def save_recording(rec: Recording, path: str | Path) -> Path:
+    """Write a recording atomically (a crash leaves the old file or none)."""
+    text = json.dumps(recording_to_dict(rec), allow_nan=False, separators=(",", ":"))
+    return atomic_write_text(Path(path), text + "\n")
+
+
+def load_recording(path: str | Path) -> Recording:
+    """Read and validate a recording file; RecordingError (one line) if it cannot be used."""
+    p = Path(path)
+    text = read_text_file(p, "recording", MAX_RECORDING_BYTES, RecordingError)
+    try:
+        doc = json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise RecordingError(f"{p}: not valid JSON: {exc}".replace("\n", " ")) from None
+    try:
+        return recording_from_dict(doc)
+    except RecordingError as exc:
+        raise RecordingError(f"{p}: {exc}") from None
