@@ -249,12 +249,12 @@ def recording_from_dict(doc: Any) -> Recording:
         servo_ids=servo_ids,
         sampled_ids=sampled_ids,
         goal_t_s=goal_t,
-        goal_ticks=goal_ticks.astype(int),
-        goal_slope=slope.astype(int),
+        goal_ticks=_int_or_none(goal_ticks, "goal_ticks"),
+        goal_slope=_int_or_none(slope, "goal_slope"),
         sample_t_s=sample_t,
-        position_ticks=position.astype(int),
-        speed=_int_or_none(_array(doc.get("speed"), "speed", (s, k))),
-        load=_int_or_none(_array(doc.get("load"), "load", (s, k))),
+        position_ticks=_int_or_none(position, "position_ticks"),
+        speed=_int_or_none(_array(doc.get("speed"), "speed", (s, k)), "speed"),
+        load=_int_or_none(_array(doc.get("load"), "load", (s, k)), "load"),
         voltage_v=_array(doc.get("voltage_v"), "voltage_v", (s, k), nullable=True),
         mass_kg=None if mass is None else float(mass),
         calibration=doc.get("calibration", {}),
@@ -262,8 +262,13 @@ def recording_from_dict(doc: Any) -> Recording:
     )
 
 
-def _int_or_none(arr: np.ndarray | None) -> np.ndarray | None:
-    return None if arr is None else arr.astype(int)
+def _int_or_none(arr: np.ndarray | None, name: str = "") -> np.ndarray | None:
+    """Whole numbers as ints (refused, one line, if any is fractional)."""
+    if arr is None:
+        return None
+    if (arr != np.round(arr)).any():
+        raise _fail(name, "must be whole numbers (ticks, register units)")
+    return arr.astype(int)
 
 
 def save_recording(rec: Recording, path: str | Path) -> Path:
