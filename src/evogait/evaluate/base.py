@@ -32,6 +32,7 @@ import numpy as np
 from evogait.fitness import FitnessConfig
 from evogait.gait import Gait
 from evogait.robot import DEFAULT_ROBOT
+from evogait.robot.file import Overrides
 from evogait.robust.aggregate import RobustConfig, aggregate_fitness, merge_trial_metrics
 from evogait.robust.config import RandomiseConfig
 from evogait.robust.sampler import variants
@@ -63,6 +64,8 @@ class EvalSpec:
     """Robot every candidate is played on (a key of ``evogait.robot.ROBOTS``)."""
     servo: str = "measured"
     """Servo model (a key of ``robot.params.SERVO_MODELS``)."""
+    model: Overrides = field(default_factory=Overrides)
+    """Identified parameters of the robot (a run's ``simulation.model``); empty: none."""
     robust: RobustConfig = field(default_factory=RobustConfig)
     """Variants per candidate (``trials``; 0: the nominal robot) and their aggregate."""
     ranges: RandomiseConfig = field(default_factory=RandomiseConfig)
@@ -85,6 +88,7 @@ class EvalSpec:
             moving_speed=self.moving_speed,
             sim_dt=self.sim_dt,
             servo=self.servo,
+            model=self.model,
         )
 
     def gaits(self, candidates: Sequence[Any] | np.ndarray) -> list[Gait]:

@@ -338,13 +338,18 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     without ``robust`` gets it switched off (``OFF_SECTIONS``, what such runs did), and
     then the default ``randomise`` ranges, which decide nothing when it is off; a
     robust run without its ranges stays without them (``missing_fields`` names them).
+    A ``[simulation]`` without ``model`` (before robot files) gets it empty, the plain
+    robot such runs simulated.
     The run's digest stays that of the file as written (``rundir.config_sha256`` of the
     raw mapping).
     """
     out = _sectioned({**ADDED_FIELDS, **data}, "config.json")[0] if is_flat(data) else dict(data)
     sim = out.get("simulation")
     if isinstance(sim, Mapping) and "servo" not in sim:
-        out["simulation"] = {**sim, "servo": OLD_SERVO}
+        out["simulation"] = sim = {**sim, "servo": OLD_SERVO}
+    if isinstance(sim, Mapping) and "model" not in sim:
+        # Runs before robot files simulated the plain robot: no overrides.
+        out["simulation"] = {**sim, "model": {"servo": {}, "body": {}}}
     ranges = out.get("randomise")
     if isinstance(ranges, Mapping):
         out["randomise"] = {**{k: list(v) for k, v in ADDED_RANGES.items()}, **ranges}

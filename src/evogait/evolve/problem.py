@@ -150,6 +150,7 @@ def run_eval_spec(
         num_timestamps=cfg.search.num_timestamps,
         robot=sim.robot,
         servo=sim.servo,
+        model=sim.model.overrides,
         robust=cfg.robust,
         ranges=cfg.randomise,
         variant_key=variant_key,

@@ -11,6 +11,7 @@ from typing import Annotated, Literal
 from pydantic import AfterValidator, Field
 
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
+from evogait.robot.file import RobotModel
 from evogait.robot.params import SERVO_MODELS
 from evogait.section import Section
 
@@ -62,6 +63,10 @@ class SimulationConfig(Section):
     """Servo model: 'measured' (the AX-12 from its measurements, robot/params.py) or
     'formula' (kp = stall / slope, ideal goals: the model before issue 11; run
     directories written before it read as 'formula', which is what they ran)."""
+    model: RobotModel = RobotModel()
+    """Identified parameters of the robot: ``servo`` and ``body`` tables of ServoParams
+    and RobotParams fields to override (a robot file's, ``evolve --robot FILE.toml``;
+    robot/file.py). Empty: the plain robot; absent in run directories made before it."""
 
 
 __all__ = [
@@ -70,6 +75,7 @@ __all__ = [
     "MIN_SIM_DT",
     "MovingSpeed",
     "NumCycles",
+    "RobotModel",
     "RobotName",
     "SimDt",
     "SimulationConfig",

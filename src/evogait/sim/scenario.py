@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from evogait.robot import DEFAULT_ROBOT
+from evogait.robot.file import Overrides
 from evogait.robot.params import SERVO_MODELS, RobotParams
 
 
@@ -35,6 +36,7 @@ class Scenario:
         moving_speed: int = 0,
         sim_dt: float | None = None,
         servo: str = "measured",
+        model: Overrides | None = None,
     ) -> Scenario:
         """A robot at ``mass_kg`` with every servo at ``moving_speed``.
 
@@ -45,9 +47,13 @@ class Scenario:
           moving_speed: AX-12 moving-speed register (0 = maximum).
           sim_dt: physics step in s (None: the robot's default).
           servo: servo model, a key of ``robot.params.SERVO_MODELS``.
+          model: identified parameters applied to that robot and servo (a robot
+            file's overrides; None: none). ``moving_speed`` is set after them.
         """
         dt = {} if sim_dt is None else {"sim_dt": sim_dt}
         base = RobotParams(mass_kg=mass_kg, name=robot, servo=SERVO_MODELS[servo], **dt)
+        if model is not None:
+            base = model.apply(base)
         params = replace(base, servo=replace(base.servo, moving_speed=moving_speed))
         return cls(robot=params, num_cycles=num_cycles)
 
