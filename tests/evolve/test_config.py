@@ -251,7 +251,11 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
             **SECTIONED["search"],
             **{k: C.ADDED_FIELDS[k] for k in ("strategy", "representation")},
         },
-        "simulation": {**SECTIONED["simulation"], "servo": "formula"},
+        "simulation": {
+            **SECTIONED["simulation"],
+            "servo": "formula",
+            "model": {"servo": {}, "body": {}},  # before robot files: the plain robot
+        },
     } | {name: section().model_dump(mode="json") for name, section in C.OFF_SECTIONS.items()}
     assert parse_config(C.migrate_config(flat)).simulation.servo == "formula"
     assert cfg.simulation.servo == "measured"  # a config file without it: the measured servo

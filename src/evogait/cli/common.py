@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import NamedTuple
+
 import click
 
 from evogait.errors import InputError
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
+from evogait.robot.file import RobotFile, RobotModel, load_robot_file
 from evogait.robot.params import PRESETS_KG, SERVO_MODELS, RobotParams
 
 allow_pickle_option = click.option(
@@ -44,15 +48,53 @@ def options(**flags):
     return parse_options(data, labels)
 
 
+class RobotChoice(NamedTuple):
+    """What ``--robot`` named: a registry robot, or a robot file and its base robot."""
+
+    name: str
+    """The robot (a key of ``evogait.robot.ROBOTS``)."""
+    file: RobotFile | None = None
+    """The robot file given, None for a registry name."""
+
+    @property
+    def model(self) -> RobotModel:
+        """The file's identified parameters; empty for a registry name."""
+        return RobotModel() if self.file is None else self.file.model
+
+
+class RobotType(click.ParamType):
+    """A registry robot name or the path of a robot file (TOML, robot/file.py)."""
+
+    name = "ROBOT|FILE.toml"
+
+    def convert(self, value, param, ctx):  # noqa: ANN001, ANN201 - click's signature
+        if isinstance(value, RobotChoice):
+            return value
+        if value in ROBOTS:
+            return RobotChoice(value)
+        if value.endswith(".toml") or Path(value).exists():
+            try:
+                rf = load_robot_file(value)
+            except InputError as exc:
+                self.fail(str(exc), param, ctx)
+            return RobotChoice(rf.robot, rf)
+        self.fail(
+            f"{value!r} is neither a robot ({', '.join(ROBOTS)}) nor a robot file (.toml)",
+            param,
+            ctx,
+        )
+
+
 def robot_params(
     mass: float | None,
     preset_name: str | None,
-    robot: str = DEFAULT_ROBOT,
+    robot: RobotChoice | str = DEFAULT_ROBOT,
     servo: str = "measured",
 ) -> RobotParams:
     """The robot of --robot at the mass of --mass or --preset (default: its vrep preset),
-    with the servo model of --servo."""
-    presets = ROBOTS[robot].mass_presets_kg
+    with the servo model of --servo, then a robot file's identified parameters."""
+    choice = robot if isinstance(robot, RobotChoice) else RobotChoice(robot)
+    presets = ROBOTS[choice.name].mass_presets_kg
     if mass is not None and preset_name is not None:
         raise InputError("give either --mass or --preset, not both")
     if preset_name is not None:
@@ -61,7 +103,9 @@ def robot_params(
         kg = presets[preset_name]
     else:
         kg = presets["vrep"] if mass is None else options(mass=mass).mass_kg
-    return RobotParams(mass_kg=kg, name=robot, servo=SERVO_MODELS[servo])
+    if choice.file is not None:
+        return choice.file.params(kg, servo_model=servo)
+    return RobotParams(mass_kg=kg, name=choice.name, servo=SERVO_MODELS[servo])
 
 
 servo_option = click.option(
@@ -82,12 +126,12 @@ preset_option = click.option(
     help=f"Mass preset: {', '.join(f'{k} ({v} kg)' for k, v in PRESETS_KG.items())}. "
     "Default: vrep.",
 )
+ROBOT_HELP = (
+    f"Robot model: a name ({', '.join(ROBOTS)}) or a robot file (.toml: a robot with "
+    "identified parameters, e.g. from evogait identify)."
+)
 robot_option = click.option(
-    "--robot",
-    type=click.Choice(list(ROBOTS)),
-    default=DEFAULT_ROBOT,
-    show_default=True,
-    help="Robot model (evogait.robot.ROBOTS).",
+    "--robot", type=RobotType(), default=DEFAULT_ROBOT, show_default=True, help=ROBOT_HELP
 )
 workers_option = click.option(
     "--workers", type=int, default=None, help="Threads, processes or Ray actors."

@@ -42,6 +42,7 @@ from evogait.gait.base import MAX_PERIOD_S, MIN_PERIOD_S, short_repr
 from evogait.gait.file import read_text_file
 from evogait.gait.original import PHASE_UNITS_PER_CYCLE
 from evogait.robot import DEFAULT_ROBOT
+from evogait.robot.file import RobotModel
 from evogait.robot.params import MAX_MASS_KG, MIN_MASS_KG, MassKg  # noqa: F401 (re-exported)
 from evogait.robust.aggregate import RobustConfig
 from evogait.robust.config import ADDED_RANGES, RandomiseConfig
@@ -338,8 +339,8 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     without ``robust`` gets it switched off (``OFF_SECTIONS``, what such runs did), and
     then the default ``randomise`` ranges, which decide nothing when it is off; a
     robust run without its ranges stays without them (``missing_fields`` names them).
-    A ``[simulation]`` without ``model`` (before robot files) gets it empty, the plain
-    robot such runs simulated.
+    A ``[simulation]`` without ``model`` (before robot files) gets it empty: the plain
+    robot, which is what such runs simulated.
     The run's digest stays that of the file as written (``rundir.config_sha256`` of the
     raw mapping).
     """
@@ -349,7 +350,7 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
         out["simulation"] = sim = {**sim, "servo": OLD_SERVO}
     if isinstance(sim, Mapping) and "model" not in sim:
         # Runs before robot files simulated the plain robot: no overrides.
-        out["simulation"] = {**sim, "model": {"servo": {}, "body": {}}}
+        out["simulation"] = {**sim, "model": RobotModel().model_dump(mode="json")}
     ranges = out.get("randomise")
     if isinstance(ranges, Mapping):
         out["randomise"] = {**{k: list(v) for k, v in ADDED_RANGES.items()}, **ranges}
