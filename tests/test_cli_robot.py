@@ -37,3 +37,48 @@ def test_unknown_robot_is_refused_with_the_choices():
     out = run("simulate", "--robot", "bioloid-b", "--cycles", "1")
     assert out.returncode == 2 and "bioloid-a-long" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+IDENTIFIED = 'robot = "bioloid-a"\n[servo]\nlatency_s = 0.05\nstiffness_scale = 0.6\n'
+
+
+def test_simulate_with_a_robot_file_plays_the_identified_robot(tmp_path):
+    from evogait.gait import original_gait
+    from evogait.robot.file import load_robot_file
+    from evogait.score import simulate_and_score
+    from evogait.sim.rollout import Simulator
+    from evogait.sim.scenario import Scenario
+
+    path = tmp_path / "robot.toml"
+    path.write_text(IDENTIFIED)
+    plain = run("simulate", "--cycles", "1", "--json")
+    ident = run("simulate", "--robot", str(path), "--cycles", "1", "--json")
+    assert plain.returncode == ident.returncode == 0, ident.stderr
+    a, b = json.loads(plain.stdout), json.loads(ident.stdout)
+    assert a["energy_j"] != b["energy_j"]
+    with Simulator(1) as sim:
+        params = load_robot_file(path).params(0.58)
+        (lib,) = simulate_and_score(sim, [original_gait()], Scenario(robot=params, num_cycles=1))
+    assert b == {**b, **{k: v for k, v in lib.metrics.items() if k in b}}
+    out = run("model", "--robot", str(path), "--json")
+    assert out.returncode == 0 and json.loads(out.stdout)["robot"] == "bioloid-a"
+
+
+@pytest.mark.parametrize(
+    "text, expect",
+    [
+        (None, "no such file"),
+        ('robot = "bioloid-a"\ncolour = 1\n', "colour: unknown key"),
+        ('robot = "bioloid-a"\n[servo]\nlatency_s = "x"\n', "latency_s"),
+        ('robot = "bioloid-a"\n[servo]\nlatency_s = nan\n', "finite"),
+        ('robot = "bioloid-b"\n', "unknown robot"),
+    ],
+)
+def test_a_bad_robot_file_is_one_line_exit_2(tmp_path, text, expect):
+    path = tmp_path / "robot.toml"
+    if text is not None:
+        path.write_text(text)
+    for command in (("simulate", "--cycles", "1"), ("robustness", "original"), ("evolve",)):
+        out = run(*command, "--robot", str(path))
+        assert out.returncode == 2 and expect in out.stderr, out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr

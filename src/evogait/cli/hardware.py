@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from evogait.cli.common import cycles_option, robot_option, warn
+from evogait.cli.common import RobotChoice, cycles_option, robot_option, warn
 from evogait.errors import InputError
 from evogait.robot import ROBOTS
 
@@ -183,7 +183,7 @@ def import_motion(
     interpolation: str,
     step_ms: float | None,
     force: bool,
-    robot: str,
+    robot: RobotChoice,
 ) -> None:
     """Turn pages of a RoboPlus Motion file into a gait file."""
     from evogait.gait import save_gait
@@ -192,7 +192,7 @@ def import_motion(
     from evogait.hardware.mtn import motion_to_gait, parse_page_range, read_motion
 
     check_output(out, force=force)  # before any work
-    spec = ROBOTS[robot]
+    spec = ROBOTS[robot.name]  # a robot file: its base robot's servos
     motion = read_motion(motion_path, spec)
     first, last = parse_page_range(pages, len(motion.pages))
     calibration = load_calibration(calibration_path, spec, "--robot")
@@ -285,7 +285,7 @@ def pose(
     calibration_path: str | None,
     save_calibration: str | None,
     force: bool,
-    robot: str,
+    robot: RobotChoice,
 ) -> None:
     """Read and print every servo's present position (address 36); torque is left as it is."""
     from evogait.hardware.bus import Bus, read_pose
@@ -297,7 +297,7 @@ def pose(
     from evogait.hardware.calibration import save_calibration as save
     from evogait.hardware.errors import ServoError, check_output
 
-    spec = ROBOTS[robot]
+    spec = ROBOTS[robot.name]  # a robot file: its base robot's servos
     calibration = load_calibration(calibration_path, spec, "--robot")
     if save_calibration:
         check_output(save_calibration, force=force)  # before talking to the robot

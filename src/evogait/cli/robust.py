@@ -47,7 +47,11 @@ def robustness(
     gait_spec, trials, robot, mass, preset_name, ranges_file, seed, num_cycles,
     sensitivity_steps, workers, servo, as_json,
 ) -> None:  # fmt: skip
-    """Survival and speed of GAIT (built-in name or file) over randomised physics."""
+    """Survival and speed of GAIT (built-in name or file) over randomised physics.
+
+    With --robot FILE.toml the variants centre on the identified robot: scale ranges
+    multiply its values; absolute ranges (e.g. latency) stay absolute.
+    """
     from evogait.gait import load_gait
     from evogait.robust import RandomiseConfig, load_ranges
     from evogait.robust import robustness as run_robustness

@@ -7,6 +7,8 @@ import json
 import click
 
 from evogait.cli.common import (
+    RobotChoice,
+    RobotType,
     allow_pickle_option,
     cycles_option,
     mass_option_kg,
@@ -24,9 +26,11 @@ from evogait.robot import ROBOTS
 
 _runrobot_option = click.option(
     "--robot",
-    type=click.Choice(list(ROBOTS)),
+    type=RobotType(),
     default=None,
-    help="Robot model (evogait.robot.ROBOTS; overrides the config, default bioloid-a).",
+    help="Robot model, overriding the config's [simulation] robot and model: a name "
+    f"({', '.join(ROBOTS)}; the plain robot) or a robot file (.toml; its robot and "
+    "identified parameters, recorded in config.json). Default: the config's.",
 )
 _backend_option = click.option(
     "--backend",
@@ -46,7 +50,7 @@ _address_option = click.option(
 @click.option("--xml", is_flag=True, help="Print the compiled MJCF instead of the summary.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 def model(
-    robot: str, mass: float | None, preset_name: str | None, xml: bool, as_json: bool
+    robot: RobotChoice, mass: float | None, preset_name: str | None, xml: bool, as_json: bool
 ) -> None:
     """Summarise the simulated robot (bodies, joints with IDs, actuators, mass, height)."""
     from evogait.robot.build import build_model, build_xml
@@ -83,7 +87,7 @@ def model(
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 def simulate(
     gait_spec: str,
-    robot: str,
+    robot: RobotChoice,
     mass: float | None,
     preset_name: str | None,
     cycles: int,
@@ -183,14 +187,15 @@ def evolve(
         {
             "seed": seed,
             "population_size": population,
-            "robot": robot,
+            "robot": None if robot is None else robot.name,
+            "simulation.model": None if robot is None else robot.model.model_dump(mode="json"),
             "workers": workers,
             "backend": backend,
             "address": address,
             "generations": generations,
         },
         "command line" if config is None else config,
-        flags={"population_size": "--population"},
+        flags={"population_size": "--population", "simulation.model": "--robot"},
     )
     if out_dir is not None and ("\x00" in out_dir or len(out_dir) > MAX_PATH_CHARS):
         raise InputError(f"--out must be a folder name without NUL, <= {MAX_PATH_CHARS} chars")
@@ -200,6 +205,11 @@ def evolve(
         check_available(cfg.evaluation.address)
     out = Path(out_dir or f"runs/{cfg.name}-{_time.strftime('%Y%m%d-%H%M%S')}")
     run_dir = create_run(cfg, out, allow_pickle=allow_pickle)
+    if robot is not None and robot.file is not None:
+        # Provenance only: config.json holds the parameters the run uses.
+        from evogait.robot.file import save_robot_file
+
+        save_robot_file(robot.file, Path(run_dir) / "robot.toml")
     click.echo(f"run directory: {run_dir}", err=True)
     _run_and_report(run_dir, allow_pickle=allow_pickle)
 
