@@ -8,6 +8,15 @@ control table; its present position moves toward the goal at the moving speed
 angle limits (addresses 6/8) is not applied and sets the angle-limit error bit.
 Writing a goal switches torque on, as on the real servo.
 
+With ``tau_s`` set, servos follow their goal with a known first-order response instead
+(the moving speed is then ignored): a goal written at t_goal when the servo is at p0
+gives present = goal + (p0 - goal) * exp(-(t - t_goal) / tau_s), rounded to whole ticks
+when read (time.monotonic of the emulator's process, the same clock as the player's).
+READs of 36..43 answer plausible values: position; speed = the response's rate in AX-12
+units (0.111 rpm); load = the position error over the compliance slope, in 0.1 %
+units; both with bit 10 set for the CW (decreasing) direction; voltage 12.0 V (42);
+temperature 35 °C (43).
+
 Faults: ``silent_ids`` never answer (as if unplugged); ``drop_after_syncs=N`` closes
 the master and removes the device link after the N-th SYNC WRITE (the port vanishes
 mid-gait); ``overload_after_syncs=(ID, N)`` sets that servo's overload error bit after
@@ -19,6 +28,7 @@ arrives, before answering it (a Ctrl-C at an exact moment of the exchange).
 from __future__ import annotations
 
 import contextlib
+import math
 import multiprocessing
 import os
 import select
@@ -55,6 +65,9 @@ class Servo:
     table: bytearray = field(default_factory=lambda: bytearray(50))
     angle_error: bool = False
     overload: bool = False
+    tau_s: float | None = None
+    t_goal: float = 0.0
+    p0: float = 512.0
 
     def __post_init__(self) -> None:
         t = self.table
@@ -80,8 +93,18 @@ class Servo:
     def limits(self) -> tuple[int, int]:
         return self.word(6), self.word(8)
 
+    def first_order(self, now: float) -> float:
+        """The first-order law's position at ``now``."""
+        assert self.tau_s is not None
+        goal = self.word(30)
+        return goal + (self.p0 - goal) * math.exp(-max(0.0, now - self.t_goal) / self.tau_s)
+
     def step(self, dt: float, time_scale: float) -> None:
         if not self.table[24]:
+            return
+        if self.tau_s is not None:
+            self.position = self.first_order(time.monotonic())
+            self.table[46] = int(abs(self.word(30) - self.position) > 0.5)
             return
         goal, speed = self.word(30), self.word(32)
         rate = (speed or FULL_SPEED_UNITS) * TICKS_PER_S_PER_UNIT * time_scale
@@ -91,7 +114,19 @@ class Servo:
         self.table[46] = int(abs(goal - self.position) > 0.5)
 
     def refresh(self) -> None:
+        """Present position, speed, load (36..41) from the model, at this moment."""
+        speed_ticks_s = 0.0
+        if self.tau_s is not None and self.table[24]:
+            self.position = self.first_order(time.monotonic())
+            speed_ticks_s = (self.word(30) - self.position) / self.tau_s
+        elif self.table[24] and self.table[46]:
+            direction = 1.0 if self.word(30) > self.position else -1.0
+            speed_ticks_s = direction * (self.word(32) or FULL_SPEED_UNITS) * TICKS_PER_S_PER_UNIT
         self.table[36:38] = int(round(self.position)).to_bytes(2, "little")
+        self.table[38:40] = _signed_word(speed_ticks_s / TICKS_PER_S_PER_UNIT)
+        error = (self.word(30) - self.position) if self.table[24] else 0.0
+        slope = max(1, self.table[28])
+        self.table[40:42] = _signed_word(1023.0 * error / slope)
 
     def error_byte(self) -> int:
         return (ERR_ANGLE if self.angle_error else 0) | (ERR_OVERLOAD if self.overload else 0)
@@ -99,6 +134,11 @@ class Servo:
     def write(self, address: int, data: bytes) -> None:
         """Apply a write; a goal outside the angle limits sets the error bit instead."""
         end = address + len(data)
+        if self.tau_s is not None and address <= 31 and end > 30:
+            now = time.monotonic()
+            self.p0 = self.first_order(now) if self.table[24] else self.position
+            self.position = self.p0
+            self.t_goal = now
         merged = self._merged(address, data)
         if address <= 31 and end > 30:  # touches Goal Position
             goal = int.from_bytes(bytes(merged[30:32]), "little")
@@ -116,6 +156,12 @@ class Servo:
         copy = bytearray(self.table)
         copy[address : address + len(data)] = data
         return copy
+
+
+def _signed_word(value: float) -> bytes:
+    """AX-12 speed/load: magnitude 0..1023 in bits 0-9, bit 10 set when negative (CW)."""
+    magnitude = min(1023, int(round(abs(value))))
+    return (magnitude | (0x400 if value < 0 and magnitude else 0)).to_bytes(2, "little")
 
 
 @dataclass
@@ -148,9 +194,12 @@ class AX12Bus:
         drop_after_syncs: int | None = None,
         overload_after_syncs: tuple[int, int] | None = None,
         time_scale: float = 20.0,
+        tau_s: float | None = None,
     ) -> None:
         self.servos = {
-            i: Servo(i, float((positions or {}).get(i, 512))) for i in ids if i not in silent_ids
+            i: Servo(i, float((positions or {}).get(i, 512)), tau_s=tau_s)
+            for i in ids
+            if i not in silent_ids
         }
         for servo_id, (low, high) in (limits or {}).items():
             self.servos[servo_id].table[6:8] = low.to_bytes(2, "little")
@@ -216,6 +265,7 @@ class AX12Bus:
             "torque": {i: s.table[24] for i, s in self.servos.items()},
             "goals": {i: s.word(30) for i, s in self.servos.items()},
             "positions": {i: int(round(s.position)) for i, s in self.servos.items()},
+            "tables": {i: bytes(s.table) for i, s in self.servos.items()},
         }
 
     # ------------------------------------------------------------ inspection
@@ -264,6 +314,10 @@ class AX12Bus:
     def goals(self) -> dict[int, int]:
         """Goal Position (30) of every servo."""
         return self._ask("state")["goals"]
+
+    def tables(self) -> dict[int, bytes]:
+        """The control table (50 bytes) of every servo."""
+        return self._ask("state")["tables"]
 
     def positions(self) -> dict[int, int]:
         """Present position of every servo, rounded."""

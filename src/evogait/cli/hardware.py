@@ -1,4 +1,4 @@
-"""Commands ``export``, ``import``, ``play`` and ``pose``: the physical robot.
+"""Commands ``export``, ``import``, ``play``, ``record`` and ``pose``: the physical robot.
 
 Outputs are written atomically and never overwritten without --force. ``export`` and
 ``play`` use the gait's robot, ``import`` and ``pose`` take ``--robot``; a calibration
@@ -339,4 +339,171 @@ def pose(
         click.echo(f"wrote {path}", err=True)
 
 
-COMMANDS = (export, import_motion, play, pose)
+def _sample_ids(sample: str, plan, spec) -> tuple[int, ...]:  # noqa: ANN001
+    """--sample: 'moving' (the servos the gait moves) or a comma-separated ID list."""
+    from evogait.hardware.recorder import moving_ids
+
+    if sample.strip().lower() == "moving":
+        return moving_ids(plan)
+    try:
+        ids = tuple(int(part) for part in sample.split(","))
+    except ValueError:
+        raise InputError(f"--sample must be 'moving' or IDs like 9,11,13, got {sample!r}") from None
+    if len(set(ids)) != len(ids) or not set(ids) <= set(spec.servo_ids):
+        raise InputError(f"--sample: IDs must be distinct servos of {spec.name} ({spec.id_text})")
+    return ids
+
+
+@click.command("record")
+@click.argument("gait_spec", metavar="[GAIT]", required=False)
+@_port_option
+@click.option(
+    "--out", required=True, type=click.Path(dir_okay=False), help="Recording to write (JSON)."
+)
+@_baud_option
+@_latency_option
+@cycles_option(1, "Gait cycles to play and record; 0 = until Ctrl-C.")
+@_calibration_option
+@click.option(
+    "--mass",
+    "mass_kg",
+    type=click.FloatRange(0.1, 10.0),
+    default=None,
+    help="The robot's weighed mass in kg, stored with the recording.",
+)
+@click.option(
+    "--sample",
+    default="moving",
+    show_default=True,
+    help="Servos to read: 'moving' (those the gait moves) or IDs like 9,11,13.",
+)
+@_speed_option
+@_clamp_option
+@_step_option
+@click.option(
+    "--test",
+    type=click.Choice(["step"]),
+    default=None,
+    help="step: on a stand, step one joint at compliance slopes 16, 32, 64 (no GAIT).",
+)
+@click.option("--joint", type=int, default=None, help="step test: servo ID to step.")
+@click.option(
+    "--amplitude", type=int, default=None, help="step test: step size in ticks, 1..50 (default 10)."
+)
+@click.option(
+    "--steps", type=int, default=None, help="step test: steps each way per slope (default 3)."
+)
+@click.option(
+    "--hold-ms",
+    type=click.IntRange(100, 5000),
+    default=None,
+    help="step test: how long each step is held, in ms (default 400).",
+)
+@robot_option
+@_force_option
+def record(
+    gait_spec: str | None,
+    port: str,
+    out: str,
+    baud: int,
+    latency_ms: float,
+    cycles: int,
+    calibration_path: str | None,
+    mass_kg: float | None,
+    sample: str,
+    speed: int | None,
+    clamp: bool,
+    step_ms: float | None,
+    test: str | None,
+    joint: int | None,
+    amplitude: int | None,
+    steps: int | None,
+    hold_ms: int | None,
+    robot: str,
+    force: bool,
+) -> None:
+    """Play GAIT (as ``play`` does, every safety rule included) and record the servos;
+    or, with ``--test step``, record a step test of one joint.
+
+    Between goal rows, the sampled servos are read round-robin with one READ of
+    addresses 36..42 each (position, speed, load, voltage), only when a read fits
+    before the next row is due: the gait keeps play's schedule. The recording
+    (evogait.hardware.recording) is written atomically at the end, and also, with
+    what was recorded so far, after Ctrl-C (exit 130) or an error (exit 2), once torque
+    is off. Measured full-sample rates on an emulated 1 Mbps bus: see the README
+    ("Recording your robot").
+    """
+    from evogait.gait import load_gait
+    from evogait.hardware.bus import Bus
+    from evogait.hardware.calibration import load_calibration
+    from evogait.hardware.errors import HardwareError, check_output
+    from evogait.hardware.plan import make_plan, speed_shortfall
+    from evogait.hardware.recorder import Recorder, step_test_plan
+    from evogait.hardware.recorder import record as record_plan
+    from evogait.hardware.recording import save_recording
+    from evogait.hardware.stop import StopOnSignal
+
+    check_output(out, force=force)  # before any work
+    step_only = {"--joint": joint, "--amplitude": amplitude, "--steps": steps, "--hold-ms": hold_ms}
+    settings: dict[str, object] = {"port": port, "baud": baud, "latency_ms": latency_ms}
+    if test == "step":
+        if gait_spec is not None:
+            raise InputError("--test step plays no gait: leave GAIT out")
+        if joint is None:
+            raise InputError("--test step needs --joint ID")
+        spec = ROBOTS[robot]
+        calibration = load_calibration(calibration_path, spec, "--robot")
+        amplitude = 10 if amplitude is None else amplitude
+        steps = 3 if steps is None else steps
+        hold_ms = 400 if hold_ms is None else hold_ms
+        plan, row_slopes = step_test_plan(calibration, joint, amplitude, steps, hold_ms)
+        sampled, kind, cycles = (joint,), "step", 1
+        settings["test"] = {
+            "name": "step", "joint": joint, "amplitude_ticks": amplitude, "steps": steps,
+            "hold_ms": hold_ms, "slopes": sorted(set(row_slopes)),
+        }  # fmt: skip
+    else:
+        if gait_spec is None:
+            raise InputError("give a GAIT to record, or --test step --joint ID")
+        given = [name for name, value in step_only.items() if value is not None]
+        if given:
+            raise InputError(f"{given[0]} applies to --test step only")
+        if cycles < 0:
+            raise InputError(f"--cycles must be 0 (until Ctrl-C) or more, got {cycles}")
+        gait = load_gait(gait_spec)
+        calibration = load_calibration(calibration_path, gait.spec)
+        plan = make_plan(gait, calibration, speed, _step_ms(step_ms), clamp)
+        _warn(plan.num_clamped, speed_shortfall(plan))
+        sampled, kind, row_slopes = _sample_ids(sample, plan, plan.robot), "gait", None
+        settings.update(gait=gait_spec, cycles=cycles, speed=plan.speed, step_ms=_step_ms(step_ms))
+
+    def log(line: str) -> None:
+        click.echo(f"evogait: {line}", err=True)
+
+    def save(recorder: Recorder) -> str:
+        recording = recorder.recording(plan, kind, mass_kg, settings)
+        if recording is None:
+            return "nothing recorded yet: no recording written"
+        settings["sample_rate_hz"] = round(recording.sample_rate_hz, 2)
+        recording = recorder.recording(plan, kind, mass_kg, settings)
+        try:
+            save_recording(recording, check_output(out, force=force))  # type: ignore[arg-type]
+        except OSError as error:
+            raise HardwareError(f"{out}: cannot write the recording: {error}") from None
+        return (
+            f"recording of {recording.sample_t_s.shape[0]} samples "  # type: ignore[union-attr]
+            f"({recording.sample_rate_hz:.1f}/s) written to {out}"  # type: ignore[union-attr]
+        )
+
+    with StopOnSignal() as stop, Bus(port, baud, latency_ms, plan.robot) as bus:
+        recorder = Recorder(bus, sampled, row_slopes, joint if test == "step" else None)
+        log(f"recording servo(s) {', '.join(map(str, sampled))}")
+        report = record_plan(bus, plan, recorder, save, cycles=cycles, stop=stop, log_fn=log)
+    num = len(recorder.rows)
+    click.echo(
+        f"recorded {len(recorder.goal_t)} goal rows and {num} samples of "
+        f"{len(sampled)} servo(s); latest step {report.max_late_ms:.1f} ms late; wrote {out}"
+    )
+
+
+COMMANDS = (export, import_motion, play, record, pose)

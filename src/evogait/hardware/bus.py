@@ -18,6 +18,10 @@ messages); playback takes the plan's robot, which must be the bus'. Safety rules
   bits);
 - torque goes off on all servos (0 to address 24) on Ctrl-C, on any error and at the
   end, unless asked to hold.
+
+Recording (``evogait record``) is playback with a ``PlaybackObserver``: it is told of
+every gait row sent and is handed the waits between rows, in which it may read servos;
+it never sends motion commands and must return by the time the next row is due.
 """
 
 from __future__ import annotations
@@ -52,6 +56,7 @@ from evogait.robot.spec import RobotSpec
 
 ADDR_CW_LIMIT = 6
 ADDR_TORQUE_ENABLE = 24
+ADDR_CW_SLOPE = 28
 ADDR_GOAL_POSITION = 30
 ADDR_PRESENT_POSITION = 36
 PROTOCOL_VERSION = 1.0
@@ -59,6 +64,8 @@ DEFAULT_BAUD = 1_000_000
 DEFAULT_LATENCY_MS = 16  # USB latency timer of FTDI-based adapters (USB2Dynamixel, U2D2)
 RAMP_TOLERANCE_TICKS = 20  # how close the ramp must get (gravity load leaves an error)
 RAMP_POLL_S = 0.1
+COMPLIANCE_SLOPES = (2, 4, 8, 16, 32, 64, 128)
+"""The 7 compliance slopes an AX-12 tells apart (addresses 28/29); 32 is the default."""
 ERROR_BITS = {
     0: "input voltage error (battery low or supply out of range)",
     1: "angle limit error (goal outside its CW/CCW limit registers 6/8)",
@@ -288,6 +295,35 @@ class Bus:
                 f"sync write failed on {self.port_name}: {self._packet.getTxRxResult(result)}"
             )
 
+    def write(self, servo_id: int, address: int, data: Sequence[int]) -> None:
+        """WRITE (instruction 0x03) of ``data`` bytes from ``address``; ServoError if it
+        is not acknowledged or the status packet has error bits. Not for motion
+        registers (30..35): goals go through ``sync_write`` and its checks only."""
+        if address <= 35 and address + len(data) > 30:
+            raise HardwareError(f"goal/speed registers are written by sync_write only ({address})")
+        result, error = self._call(
+            "a write", self._packet.writeTxRx, servo_id, address, len(data), list(data),
+            glitch=(-1, 0),
+        )  # fmt: skip
+        if result != self._sdk.COMM_SUCCESS:
+            raise ServoError(
+                f"{self.describe(servo_id)} does not answer on {self.port_name} "
+                f"(write of address {address}: {self._packet.getTxRxResult(result)})"
+            )
+        if error:
+            raise ServoError(
+                f"{self.describe(servo_id)} reports {describe_error_bits(error)} "
+                f"(write of address {address})"
+            )
+
+    def write_compliance_slope(self, servo_id: int, slope: int) -> None:
+        """Write one of the AX-12's slopes (2, 4, ..., 128) to CW/CCW slope (28/29)."""
+        if slope not in COMPLIANCE_SLOPES:
+            raise HardwareError(
+                f"compliance slope {slope} is not one of {', '.join(map(str, COMPLIANCE_SLOPES))}"
+            )
+        self.write(servo_id, ADDR_CW_SLOPE, [slope, slope])
+
     def torque_off(self, ids: Sequence[int] | None = None) -> list[int]:
         """Write 0 to Torque Enable (24) of every servo; returns the IDs that failed."""
         failed = []
@@ -333,6 +369,27 @@ class PlaybackReport:
     steps_sent: int = 0
     max_late_ms: float = 0.0
     torque_off: bool = False
+
+
+class PlaybackObserver:
+    """What playback tells a recorder, and the waits it hands over; this base class only
+    sleeps (plain ``play``).
+
+    ``wait_until`` must return by ``deadline`` (monotonic s) and must not send motion
+    commands; an exception it raises stops playback (torque off, as for any error).
+    """
+
+    def before_gait(self, bus: Bus, plan: GaitPlan) -> None:
+        """After the ramp and the settling pause, just before the first gait row."""
+
+    def sent(self, row: int, ticks: np.ndarray, t: float) -> None:
+        """Gait row ``row`` (of the plan) was sent; ``t`` = time.monotonic() after it."""
+
+    def wait_until(self, deadline: float, next_row: int | None, stop: threading.Event) -> None:
+        """Use the time until ``deadline``; ``next_row``: the row due then (None: end)."""
+        delay = deadline - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
 
 
 def read_pose(bus: Bus) -> tuple[np.ndarray, list[int]]:
@@ -446,6 +503,7 @@ def play_gait(
     hold: bool = False,
     stop: threading.Event | None = None,
     log_fn: Callable[[str], None] | None = None,
+    observer: PlaybackObserver | None = None,
 ) -> PlaybackReport:
     """Play a plan on the robot with every safety rule of this module.
 
@@ -457,6 +515,8 @@ def play_gait(
       stop: set it (e.g. from a SIGINT handler) to stop; torque then goes off and
         PlaybackInterruptedError is raised.
       log_fn: receives one line per phase.
+      observer: told of every gait row sent, handed the waits between rows (recording);
+        None = sleep.
 
     Returns:
       A PlaybackReport. Raises ServoError, ConnectionLostError or PlaybackInterruptedError, after
@@ -489,7 +549,9 @@ def play_gait(
                 f"playing {what} of {plan.period_s:.3f} s: {plan.num_steps} steps, "
                 f"moving speed {plan.speed}"
             )
-            _cycle(bus, plan, cycles, stop, report)
+            observer = observer or PlaybackObserver()
+            observer.before_gait(bus, plan)
+            _cycle(bus, plan, cycles, stop, report, observer)
         if stop.is_set():
             raise PlaybackInterruptedError("interrupted: gait stopped")
         finished = True
@@ -531,7 +593,12 @@ def _torque_off_note(bus: Bus) -> str:
 
 
 def _cycle(
-    bus: Bus, plan: GaitPlan, cycles: int, stop: threading.Event, report: PlaybackReport
+    bus: Bus,
+    plan: GaitPlan,
+    cycles: int,
+    stop: threading.Event,
+    report: PlaybackReport,
+    observer: PlaybackObserver,
 ) -> None:
     servo_ids = plan.robot.servo_ids
     speeds = np.full(len(servo_ids), plan.speed, dtype=int)
@@ -544,6 +611,10 @@ def _cycle(
             if stop.is_set():
                 return
             due = cycle_start + offsets_s[row]
+            if time.monotonic() < due:
+                observer.wait_until(due, row, stop)
+                if stop.is_set():
+                    return
             lag = time.monotonic() - due
             if lag < 0:
                 time.sleep(-lag)
@@ -551,6 +622,7 @@ def _cycle(
             bus.sync_write(
                 plan.ticks[row], speeds, calibration=plan.calibration, time_s=plan.times_s[row]
             )
+            observer.sent(row, plan.ticks[row], time.monotonic())
             report.steps_sent += 1
         # Health check: one servo per cycle must answer, without error bits.
         servo_id = servo_ids[cycle % len(servo_ids)]
@@ -567,4 +639,4 @@ def _cycle(
     # Wait out the last step so the final pose is reached before torque goes off.
     end = start + cycle * float(plan.delays_ms.sum()) / 1000.0
     while not stop.is_set() and time.monotonic() < end:
-        time.sleep(min(0.01, max(0.0, end - time.monotonic())))
+        observer.wait_until(min(end, time.monotonic() + 0.01), None, stop)
