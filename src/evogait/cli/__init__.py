@@ -2,9 +2,9 @@
 
 The one click group ``cli`` holds the commands of ``run`` (model, simulate, evolve,
 resume), ``robust`` (robustness), ``results`` (report, compare, video, plot, view) and
-``hardware`` (export, import, play, pose). Errors map to exit statuses here only: bad input (any
-``EvogaitError``, a failed write, a bad option) gives one line ``evogait: error: ...``
-on stderr and status 2, Ctrl-C status 130; never a traceback.
+``hardware`` (export, import, play, record, pose). Errors map to exit statuses here
+only: bad input (any ``EvogaitError``, a failed write, a bad option) gives one line
+``evogait: error: ...`` on stderr and status 2, Ctrl-C status 130; never a traceback.
 """
 
 from __future__ import annotations

@@ -430,8 +430,10 @@ def record(
     before the next row is due: the gait keeps play's schedule. The recording
     (evogait.hardware.recording) is written atomically at the end, and also, with
     what was recorded so far, after Ctrl-C (exit 130) or an error (exit 2), once torque
-    is off. Measured full-sample rates on an emulated 1 Mbps bus: see the README
-    ("Recording your robot").
+    is off. Full-sample rates measured on an emulated 1 Mbps bus (pseudo-terminal,
+    24 ms rows): 18 servos 190-230/s, 12 servos 260-490/s, 1 servo 2,900-4,600/s; on a
+    real USB2Dynamixel/U2D2 expect 1-2 ms per read at best (latency timer 1 ms, return
+    delay 500 us), i.e. some 40-80 full samples/s for 12 servos.
     """
     from evogait.gait import load_gait
     from evogait.hardware.bus import Bus

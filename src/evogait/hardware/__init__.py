@@ -6,6 +6,8 @@
 - ``cm530``: C program + Makefile + README for the CM-530 (Robotis Embedded C API).
 - ``mtn``: RoboPlus Motion (.mtn) export and import.
 - ``bus``: live playback and pose reading over a USB2Dynamixel/U2D2 (``dynamixel-sdk``).
+- ``recorder``: ``evogait record``: playback plus reads between goal rows; the step test.
+- ``recording``: the recording file format.
 - ``stop``: Ctrl-C and SIGTERM as a stop request for playback.
 """
 

@@ -15,12 +15,13 @@ read starts only if, at the slowest of the last 32 reads plus a margin, it ends 
 next row is due: the gait keeps play's schedule. A compliance-slope write of the step
 test is done in the wait before its row the same way.
 
-Measured full-sample rates (emulated bus on a pseudo-terminal, 1 Mbps, 2-core machine
-shared with other jobs, small gait of 24 ms rows; ``tests/hardware/sample_rate.py``):
-see the README's "Recording your robot" (18 / 12 / 1 servos). A pseudo-terminal is not a
-real bus: on a USB2Dynamixel/U2D2 each exchange is dominated by the USB latency (set the
-FTDI latency timer to 1 ms) and the return delay, so expect roughly 1-2 ms per read at
-best, i.e. some 30-60 full samples/s for 12 servos.
+Measured full-sample rates (emulated bus on a pseudo-terminal, 1 Mbps, --latency-ms 16,
+the small test gait of 24 ms rows, a 2-core machine shared with other jobs; three runs of
+``tests/hardware/sample_rate.py``): 18 servos 190-230 full samples/s, 12 servos
+260-490/s, 1 servo 2,900-4,600/s (0.1-0.3 ms per read). A pseudo-terminal is not a real
+bus: on a USB2Dynamixel/U2D2 each exchange is dominated by the USB latency timer (16 ms
+by default; set it to 1 ms) and the servos' return delay (address 5, default 500 us), so
+expect roughly 1-2 ms per read at best, i.e. some 40-80 full samples/s for 12 servos.
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ SAMPLE_BYTES = 7
 ADDR_CW_SLOPE = 28
 STEP_SLOPES = (16, 32, 64)
 DEFAULT_SLOPE = 32
-MARGIN_S = 0.0005
+MARGIN_S = 0.001
 """Spare time left before a due goal row when deciding whether a read still fits."""
 TIMING_READS = 4
 """Timed reads per sampled servo (at most 12 in all) before the first row: the first
@@ -143,13 +144,18 @@ class Recorder(PlaybackObserver):
 
     # ------------------------------------------------------------ reads
     def _fits(self, deadline: float) -> bool:
-        cost = max(self._durations) if self._durations else 0.002
+        # 1.5 x the 90th percentile of the last 32 reads: slow adapters (a 16 ms USB
+        # latency timer) are learnt at once, while one read delayed by the OS does not
+        # stop the sampling (a plain maximum would, as no read then fits to replace it).
+        cost = 1.5 * float(np.percentile(self._durations, 90)) if self._durations else 0.004
         return time.monotonic() + cost + MARGIN_S <= deadline
 
     def _read(self, servo_id: int, keep: bool = True) -> None:
         start = time.monotonic()
         try:
-            data, error = self.bus.read(servo_id, ADDR_PRESENT_POSITION, SAMPLE_BYTES, retries=0)
+            # one retry, as play's reads: a lost status packet costs its timeout
+            # (2 x latency + 2 ms) and may delay the next row by that much
+            data, error = self.bus.read(servo_id, ADDR_PRESENT_POSITION, SAMPLE_BYTES, retries=1)
         except ServoError:
             raise ServoError(
                 f"{self.bus.describe(servo_id)} stopped answering during the recording "
