@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from evogait.hardware.bus import (
+    ADDR_CW_SLOPE,
     ADDR_PRESENT_POSITION,
     COMPLIANCE_SLOPES,
     Bus,
@@ -51,7 +52,6 @@ from evogait.hardware.recording import Recording
 
 SAMPLE_BYTES = 7
 """One READ of addresses 36..42: position, speed, load (2 bytes each), voltage (1 byte)."""
-ADDR_CW_SLOPE = 28
 STEP_SLOPES = (16, 32, 64)
 DEFAULT_SLOPE = 32
 MARGIN_S = 0.001
