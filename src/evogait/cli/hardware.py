@@ -419,7 +419,7 @@ def record(
     amplitude: int | None,
     steps: int | None,
     hold_ms: int | None,
-    robot: str,
+    robot: RobotChoice,
     force: bool,
 ) -> None:
     """Play GAIT (as ``play`` does, every safety rule included) and record the servos;
@@ -453,7 +453,7 @@ def record(
             raise InputError("--test step plays no gait: leave GAIT out")
         if joint is None:
             raise InputError("--test step needs --joint ID")
-        spec = ROBOTS[robot]
+        spec = ROBOTS[robot.name]  # a robot file: its base robot's servos
         calibration = load_calibration(calibration_path, spec, "--robot")
         amplitude = 10 if amplitude is None else amplitude
         steps = 3 if steps is None else steps
