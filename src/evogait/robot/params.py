@@ -139,6 +139,9 @@ class ServoParams:
     light links with saturated actuators stable (MuJoCo 4)."""
     frictionloss_nm: float = 0.02
     """Gear-train dry friction [E] (Tan's model used 0.03 N m)."""
+    damping_scale: float = 1.0
+    """Factor on the back-EMF damping (stall / no-load speed): what ``evogait identify``
+    fits to a step response (Tan: kd/I = 83 1/s); 1 = the datasheet line."""
 
     def __post_init__(self) -> None:
         for slope in (self.compliance_slope, *(s for _, s in self.joint_slopes)):
@@ -178,8 +181,9 @@ class ServoParams:
 
     @property
     def damping_nms_per_rad(self) -> float:
-        """Back-EMF damping: stall torque over no-load speed (the voltage cancels)."""
-        return self.stall_torque_nm / self.no_load_speed_rad_s
+        """Back-EMF damping: stall torque over no-load speed (the voltage cancels), times
+        ``damping_scale``."""
+        return self.stall_torque_nm / self.no_load_speed_rad_s * self.damping_scale
 
     @property
     def no_load_speed_at_supply_rad_s(self) -> float:
@@ -273,6 +277,9 @@ class RobotParams:
     """Noise on the initial pose and on every servo goal (none by default)."""
     name: str = "bioloid-a"
     """Robot in the ``evogait.robot.ROBOTS`` registry (``--robot``)."""
+    on_stand: bool = False
+    """Torso fixed in the air (no free joint; the robot hangs, feet clear of the floor):
+    the step tests of ``evogait identify``. The joint angles are then the whole qpos."""
 
     def __post_init__(self) -> None:
         self.spec  # noqa: B018 -- an unknown robot name fails here, in one line

@@ -58,7 +58,8 @@ def _sole_corners_z(model: mujoco.MjModel, data: mujoco.MjData, robot: RobotSpec
 def place_on_floor(
     model: mujoco.MjModel, joints_rad: np.ndarray, robot: RobotSpec | None = None
 ) -> np.ndarray:
-    """qpos with the given joint angles, the soles level on average and touching the floor.
+    """qpos with the given joint angles, the soles level on average and touching the floor
+    (a model on the stand, without a free joint: just the joint angles).
 
     The torso is tilted (pitch and roll only; heading stays +x) so that the mean of the
     two sole normals points up, then lowered until the lowest sole corner is at z = 0.
@@ -75,6 +76,8 @@ def place_on_floor(
     data = mujoco.MjData(model)
     qpos = model.qpos0.copy()
     qpos[qpos_index(model, spec)] = joints_rad
+    if model.njnt == 0 or model.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE:
+        return qpos  # on the stand (``RobotParams.on_stand``): only the joints move
     qpos[0:3] = (0.0, 0.0, 0.5)
     qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
     data.qpos[:] = qpos

@@ -32,6 +32,10 @@ if TYPE_CHECKING:
 # Type A leg segment lengths the link boxes below are drawn for; other builds stretch them.
 _SHIN_LENGTH_M = 0.071
 
+STAND_HEIGHT_M = 0.5
+"""Height of the torso frame on the stand (``RobotParams.on_stand``): the soles hang
+~0.2 m clear of the floor in any pose."""
+
 BACKLASH_SUFFIX = "_backlash"
 """Name suffix of a servo's free-play hinge (only in models with backlash)."""
 BACKLASH_ARMATURE = 1e-4
@@ -254,8 +258,8 @@ def build_xml(params: RobotParams, leg: LegBuild = TYPE_A) -> str:
     <light name="sun" pos="0 0 3" dir="0.3 0.2 -1" directional="true"/>
     <geom name="{spec.floor_geom}" type="plane" size="0 0 0.05" material="floor"
       contype="{_FLOOR[0]}" conaffinity="{_FLOOR[1]}"/>
-    <body name="{spec.torso_body}" pos="0 0 0.3">
-      <freejoint name="root"/>
+    <body name="{spec.torso_body}" pos="0 0 {STAND_HEIGHT_M if p.on_stand else 0.3:.10g}">
+      {"" if p.on_stand else '<freejoint name="root"/>'}
 {create_torso(p)}
 {create_arm(p, "r")}
 {create_arm(p, "l")}

@@ -1,0 +1,21 @@
+"""Identification: fit the simulator's servo and body parameters to recordings.
+
+``replay`` plays a recording in the simulator and measures the error, ``space`` names
+the fittable parameters and their boxes, ``fit`` runs CMA-ES, ``robotfile`` writes the
+result as a robot file, ``synthetic`` makes recordings of a robot with known parameters.
+"""
+
+from evogait.identify.fit import DEFAULT_PARAMS, Fit, identify
+from evogait.identify.replay import ReplayGait, replay_error, segments
+from evogait.identify.space import PARAMETERS, parse_params
+
+__all__ = [
+    "DEFAULT_PARAMS",
+    "PARAMETERS",
+    "Fit",
+    "ReplayGait",
+    "identify",
+    "parse_params",
+    "replay_error",
+    "segments",
+]
