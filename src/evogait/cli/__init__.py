@@ -1,10 +1,11 @@
 """The ``evogait`` command line. Thin: parses, calls library code, prints.
 
 The one click group ``cli`` holds the commands of ``run`` (model, simulate, evolve,
-resume), ``robust`` (robustness), ``results`` (report, compare, video, plot, view) and
-``hardware`` (export, import, play, pose). Errors map to exit statuses here only: bad input (any
-``EvogaitError``, a failed write, a bad option) gives one line ``evogait: error: ...``
-on stderr and status 2, Ctrl-C status 130; never a traceback.
+resume), ``robust`` (robustness), ``results`` (report, compare, video, plot, view),
+``hardware`` (export, import, play, pose) and ``identify`` (identify). Errors map to
+exit statuses here only: bad input (any ``EvogaitError``, a failed write, a bad
+option) gives one line ``evogait: error: ...`` on stderr and status 2, Ctrl-C status
+130; never a traceback.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import sys
 
 import click
 
-from evogait.cli import hardware, results, robust, run
+from evogait.cli import hardware, identify, results, robust, run
 from evogait.errors import EvogaitError
 
 
@@ -57,7 +58,9 @@ def cli() -> None:
     """evogait: evolve walking gaits for the Robotis Bioloid Premium in MuJoCo."""
 
 
-for _command in (*run.COMMANDS, *robust.COMMANDS, *results.COMMANDS, *hardware.COMMANDS):
+for _command in (
+    *run.COMMANDS, *robust.COMMANDS, *results.COMMANDS, *hardware.COMMANDS, *identify.COMMANDS
+):
     cli.add_command(_command)
 
 

@@ -1,0 +1,72 @@
+"""Command ``identify``: fit the simulator to recordings of the robot (issue 12)."""
+
+from __future__ import annotations
+
+import click
+
+from evogait.errors import InputError
+
+
+def fit_table(fit) -> str:  # noqa: ANN001 -- an identify.Fit (imported lazily)
+    """The fit as a table: parameter, nominal, fitted, spread over restarts; the errors."""
+    rows = [f"{'parameter':<18}{'nominal':>12}{'fitted':>12}  spread over restarts"]
+    for label, nom, val, lo, hi in zip(
+        fit.labels, fit.nominal, fit.fitted, fit.spread_min, fit.spread_max, strict=True
+    ):
+        rows.append(f"{label:<18}{nom:>12.5g}{val:>12.5g}  {lo:.5g} .. {hi:.5g}")
+    rows.append(f"error before (nominal): {fit.error_before:.3f} ticks RMS")
+    rows.append(f"error after (fitted):   {fit.error_after:.3f} ticks RMS")
+    restarts = ", ".join(f"{e:.3f}" for e in fit.restart_errors)
+    rows.append(f"restart bests: {restarts} ticks ({fit.evaluations} evaluations)")
+    return "\n".join(rows)
+
+
+@click.command()
+@click.argument("recordings", nargs=-1, required=True, metavar="REC...")
+@click.option(
+    "--params",
+    default="kp,damping,latency,torso_com",
+    show_default=True,
+    help="Parameters to fit, comma-separated: kp, damping, latency, armature, friction, "
+    "backlash, torso_com, floor_friction (boxes: evogait.identify.space).",
+)
+@click.option("--out", required=True, help="Robot file (TOML) to write the fit to.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the restarts.")
+@click.option("--restarts", type=int, default=3, show_default=True, help="CMA-ES runs.")
+@click.option(
+    "--max-evals", type=int, default=300, show_default=True, help="Evaluations per restart."
+)
+def identify(
+    recordings: tuple[str, ...], params: str, out: str, seed: int, restarts: int, max_evals: int
+) -> None:
+    """Fit servo and body parameters to recordings (REC: `evogait record` files).
+
+    Step recordings play on the stand, gait recordings on the floor; the error is the
+    RMS in ticks between the simulated and the recorded positions. Writes the fit as a
+    robot file (`--robot ROBOT.toml`).
+    """
+    from evogait.hardware.recording import load_recording
+    from evogait.identify.fit import identify as run_identify
+    from evogait.identify.fit import stderr_progress
+    from evogait.identify.robotfile import fitted_fields, robot_file_text, write_robot_file
+    from evogait.identify.space import parse_params
+
+    names = parse_params(params)
+    if restarts < 1 or max_evals < 1:
+        raise InputError("`restarts` and `max_evals` must be >= 1")
+    recs = [load_recording(path) for path in recordings]
+    fit = run_identify(
+        recs, names, seed=seed, restarts=restarts, max_evals=max_evals, progress_fn=stderr_progress
+    )
+    click.echo(fit_table(fit))
+    comments = [
+        f"evogait identify {' '.join(recordings)} --params {','.join(names)} --seed {seed} "
+        f"--restarts {restarts} --max-evals {max_evals}",
+        f"error {fit.error_before:.3f} -> {fit.error_after:.3f} ticks RMS",
+    ]
+    mass = any(r.mass_kg is not None for r in recs)
+    text = robot_file_text(fit, fitted_fields(fit, mass), comments)
+    click.echo(f"wrote {write_robot_file(out, text)}")
+
+
+COMMANDS = (identify,)
