@@ -42,9 +42,7 @@ def test_torso_com_recovered_from_the_gait(staged):
 
 def test_same_seed_same_fit(recordings):
     step, _ = recordings
-    runs = [
-        identify([step], ("kp", "latency"), seed=3, restarts=2, max_evals=10) for _ in range(2)
-    ]
+    runs = [identify([step], ("kp", "latency"), seed=3, restarts=2, max_evals=10) for _ in range(2)]
     np.testing.assert_array_equal(runs[0].fitted, runs[1].fitted)
     np.testing.assert_array_equal(runs[0].spread_min, runs[1].spread_min)
     assert runs[0].restart_errors == runs[1].restart_errors

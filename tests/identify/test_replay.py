@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from ground_truth import NOMINAL, TRUTH
 
 from evogait.hardware.recording import Recording, RecordingError
 from evogait.identify import replay
 from evogait.identify.replay import ReplayGait
 from evogait.sim.rollout import Simulator
-
-from ground_truth import NOMINAL, TRUTH
 
 
 def test_replay_gait_holds_each_row():

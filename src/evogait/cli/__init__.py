@@ -59,7 +59,11 @@ def cli() -> None:
 
 
 for _command in (
-    *run.COMMANDS, *robust.COMMANDS, *results.COMMANDS, *hardware.COMMANDS, *identify.COMMANDS
+    *run.COMMANDS,
+    *robust.COMMANDS,
+    *results.COMMANDS,
+    *hardware.COMMANDS,
+    *identify.COMMANDS,
 ):
     cli.add_command(_command)
 
