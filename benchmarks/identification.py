@@ -50,11 +50,11 @@ def main() -> None:
     hi = np.concatenate([servo.spread_max, body.spread_max])
 
     print(f"restarts {args.restarts}, max evals {args.max_evals} per restart, seed {args.seed}")
-    print(f"{'parameter':<16}{'nominal':>9}{'true':>9}{'joint':>9}{'staged':>9}  joint spread")
+    print(f"{'parameter':<16}{'nominal':>10}{'true':>10}{'joint':>10}{'staged':>10}  joint spread")
     for i, label in enumerate(joint.labels):
         print(
-            f"{label:<16}{joint.nominal[i]:>9.4g}{truth[i]:>9.4g}{joint.fitted[i]:>9.4g}"
-            f"{staged[i]:>9.4g}  {joint.spread_min[i]:.4g} .. {joint.spread_max[i]:.4g}"
+            f"{label:<16}{joint.nominal[i]:>10.4g}{truth[i]:>10.4g}{joint.fitted[i]:>10.4g}"
+            f"{staged[i]:>10.4g}  {joint.spread_min[i]:.4g} .. {joint.spread_max[i]:.4g}"
             f"  (staged {lo[i]:.4g} .. {hi[i]:.4g})"
         )
     print(
