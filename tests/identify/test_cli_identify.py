@@ -9,6 +9,7 @@ import pytest
 
 from evogait.cli import main
 from evogait.hardware.recording import recording_to_dict, save_recording
+from evogait.robot.file import load_robot_file
 
 
 @pytest.fixture
@@ -30,8 +31,14 @@ def test_identify_prints_the_table_and_writes_a_robot_file(files, tmp_path, caps
     doc = tomllib.loads(out.read_text())
     assert doc["robot"] == "bioloid-a"
     assert set(doc["servo"]) == {"stiffness_scale", "latency_s"}
-    assert set(doc["body"]) == {"torso_com_offset_m", "mass_kg"}
+    assert set(doc["body"]) == {"torso_com_offset_m"}
     assert len(doc["body"]["torso_com_offset_m"]) == 3
+    assert doc["made_by"]["recorded_mass_kg"] and doc["made_by"]["error_after_ticks"] > 0
+    # The robot file reader takes it: --robot FILE then plays the identified robot.
+    rf = load_robot_file(out)
+    p = rf.params(1.7)
+    assert p.servo.latency_s == doc["servo"]["latency_s"]
+    assert list(p.torso_com_offset_m) == doc["body"]["torso_com_offset_m"]
 
 
 @pytest.mark.parametrize(

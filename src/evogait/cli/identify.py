@@ -48,8 +48,9 @@ def identify(
     from evogait.hardware.recording import load_recording
     from evogait.identify.fit import identify as run_identify
     from evogait.identify.fit import stderr_progress
-    from evogait.identify.robotfile import fitted_fields, robot_file_text, write_robot_file
+    from evogait.identify.robotfile import robot_file_of
     from evogait.identify.space import parse_params
+    from evogait.robot.file import save_robot_file
 
     names = parse_params(params)
     if restarts < 1 or max_evals < 1:
@@ -59,14 +60,14 @@ def identify(
         recs, names, seed=seed, restarts=restarts, max_evals=max_evals, progress_fn=stderr_progress
     )
     click.echo(fit_table(fit))
-    comments = [
-        f"evogait identify {' '.join(recordings)} --params {','.join(names)} --seed {seed} "
-        f"--restarts {restarts} --max-evals {max_evals}",
-        f"error {fit.error_before:.3f} -> {fit.error_after:.3f} ticks RMS",
-    ]
-    mass = any(r.mass_kg is not None for r in recs)
-    text = robot_file_text(fit, fitted_fields(fit, mass), comments)
-    click.echo(f"wrote {write_robot_file(out, text)}")
+    masses = sorted({r.mass_kg for r in recs if r.mass_kg is not None})
+    made_by = {
+        "command": f"evogait identify {' '.join(recordings)} --params {','.join(names)} "
+        f"--seed {seed} --restarts {restarts} --max-evals {max_evals}",
+        "recordings": list(recordings),
+        **({"recorded_mass_kg": masses} if masses else {}),
+    }
+    click.echo(f"wrote {save_robot_file(robot_file_of(fit, made_by), out)}")
 
 
 COMMANDS = (identify,)
