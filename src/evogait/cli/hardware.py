@@ -64,6 +64,21 @@ def _gait_name(gait_spec: str) -> str:
     return Path(gait_spec).stem if Path(gait_spec).suffix else gait_spec
 
 
+def _gait_plan(gait_spec, cycles, calibration_path, speed, step_ms, clamp):  # noqa: ANN001, ANN202
+    """The checked plan of GAIT for ``play`` and ``record`` (warnings on stderr)."""
+    from evogait.gait import load_gait
+    from evogait.hardware.calibration import load_calibration
+    from evogait.hardware.plan import make_plan, speed_shortfall
+
+    if cycles < 0:
+        raise InputError(f"--cycles must be 0 (until Ctrl-C) or more, got {cycles}")
+    gait = load_gait(gait_spec)
+    calibration = load_calibration(calibration_path, gait.spec)
+    plan = make_plan(gait, calibration, speed, _step_ms(step_ms), clamp)
+    _warn(plan.num_clamped, speed_shortfall(plan))
+    return plan
+
+
 def _step_ms(step_ms: float | None) -> float:
     from evogait.hardware.plan import DEFAULT_STEP_MS
 
@@ -238,18 +253,10 @@ def play(
     step_ms: float | None,
 ) -> None:
     """Play GAIT on the robot over a USB2Dynamixel/U2D2 (Protocol 1.0)."""
-    from evogait.gait import load_gait
     from evogait.hardware.bus import Bus, play_gait
-    from evogait.hardware.calibration import load_calibration
-    from evogait.hardware.plan import make_plan, speed_shortfall
     from evogait.hardware.stop import StopOnSignal
 
-    if cycles < 0:
-        raise InputError(f"--cycles must be 0 (until Ctrl-C) or more, got {cycles}")
-    gait = load_gait(gait_spec)
-    calibration = load_calibration(calibration_path, gait.spec)
-    plan = make_plan(gait, calibration, speed, _step_ms(step_ms), clamp)
-    _warn(plan.num_clamped, speed_shortfall(plan))
+    plan = _gait_plan(gait_spec, cycles, calibration_path, speed, step_ms, clamp)
 
     def log(line: str) -> None:
         click.echo(f"evogait: {line}", err=True)
@@ -435,11 +442,9 @@ def record(
     real USB2Dynamixel/U2D2 expect 1-2 ms per read at best (latency timer 1 ms, return
     delay 500 us), i.e. some 40-80 full samples/s for 12 servos.
     """
-    from evogait.gait import load_gait
     from evogait.hardware.bus import Bus
     from evogait.hardware.calibration import load_calibration
     from evogait.hardware.errors import HardwareError, check_output
-    from evogait.hardware.plan import make_plan, speed_shortfall
     from evogait.hardware.recorder import Recorder, step_test_plan
     from evogait.hardware.recorder import record as record_plan
     from evogait.hardware.recording import save_recording
@@ -470,12 +475,7 @@ def record(
         given = [name for name, value in step_only.items() if value is not None]
         if given:
             raise InputError(f"{given[0]} applies to --test step only")
-        if cycles < 0:
-            raise InputError(f"--cycles must be 0 (until Ctrl-C) or more, got {cycles}")
-        gait = load_gait(gait_spec)
-        calibration = load_calibration(calibration_path, gait.spec)
-        plan = make_plan(gait, calibration, speed, _step_ms(step_ms), clamp)
-        _warn(plan.num_clamped, speed_shortfall(plan))
+        plan = _gait_plan(gait_spec, cycles, calibration_path, speed, step_ms, clamp)
         sampled, kind, row_slopes = _sample_ids(sample, plan, plan.robot), "gait", None
         settings.update(gait=gait_spec, cycles=cycles, speed=plan.speed, step_ms=_step_ms(step_ms))
 
