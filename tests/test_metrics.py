@@ -411,3 +411,26 @@ def test_registry_returns_float(name):
     fn = metrics.METRICS[name]
     for traj in (_falling_traj(), _zmp_traj(), make_traj(path([0.0]))):
         assert isinstance(fn(traj, Z_FALL), float)
+
+
+# --- speed and fitness per unit time (issue 13) ------------------------------------
+
+
+def test_speed_and_the_speed_fitness_by_hand():
+    from evogait.fitness import FitnessConfig, fitness_of
+
+    # 0.05 m/s forward, 0.01 m/s sideways over 2 s, planned play time 4 s; falls at 2 s.
+    t = np.linspace(0.0, 2.0, 21)
+    pos = path(list(0.05 * t), list(0.01 * t))
+    pos[-1, 2] = 0.1  # below Z_FALL at the last sample
+    traj = make_traj(pos, time_s=t, extra={"play_s": 4.0, "timed": True})
+    m = metrics.compute_metrics(traj, Z_FALL, PENALTY)
+    assert metrics.walked_time(m) == pytest.approx(2.0)
+    assert metrics.speed_m_s(m) == pytest.approx(0.05)  # dx / time walked
+    assert metrics.play_time(traj) == 4.0
+    m["play_s"] = metrics.play_time(traj)
+    # (dx - |dy| - fall penalty) / T: the fall costs its penalty per second of play time.
+    f = fitness_of(m, 0.0, FitnessConfig(distance="speed"))
+    assert f == pytest.approx((0.1 - 0.02 - PENALTY) / 4.0)
+    # Without extra: cycles x period is the play time (3 x 1 s here).
+    assert metrics.play_time(make_traj(pos, time_s=t)) == 3.0

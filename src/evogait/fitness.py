@@ -15,8 +15,10 @@ from evogait.section import Section
 
 MAX_WEIGHT = 1e6
 """Fitness weights: far past any useful ratio, and weighted sums stay finite."""
-DISTANCES = ("straightness", "euclidean")
-"""Distance criteria D: 'straightness' = dx - |dy| (eq. 4.1); 'euclidean' (eq. 2.4)."""
+DISTANCES = ("straightness", "euclidean", "speed")
+"""Distance criteria D: 'straightness' = dx - |dy| (eq. 4.1); 'euclidean' (eq. 2.4);
+'speed' = fitness per unit time: (dx - |dy|) / T in m/s, T the gait time the rollout was
+to play (``[simulation] duration_s``, else cycles x period; see ``fitness_of``)."""
 
 Weight = Annotated[float, Field(ge=0, le=MAX_WEIGHT)]
 
@@ -25,7 +27,8 @@ class FitnessConfig(Section):
     """``[fitness]``: straightness (eq. 4.1) - fall penalty (4.2) - weighted penalties (4.4)."""
 
     distance: Literal[DISTANCES] = "straightness"  # type: ignore[valid-type]
-    """'straightness' = dx - |dy| (eq. 4.1); 'euclidean' = eq. 2.4."""
+    """'straightness' = dx - |dy| (eq. 4.1); 'euclidean' = eq. 2.4; 'speed' = the
+    straightness per second of play time, with the accumulated terms per second too."""
     fall: Weight = 1.0
     """Weight of the fall penalty (eq. 4.2)."""
     abs: Weight = 0.0
@@ -44,8 +47,18 @@ def fitness_of(metrics: dict, continuity_rad: float, w: FitnessConfig) -> float:
     F = D - w_fall * fall_penalty - w_abs * ABS - w_zmp * zmp_error - w_energy * energy
         - w_cont * cycle_continuity, with D = dx - |dy| (eq. 4.1) or the distance (2.4).
 
+    With ``w.distance == 'speed'`` every accumulated term is divided by the play time T
+    (``metrics['play_s']``: ``[simulation] duration_s``, else cycles x period):
+    F = (dx - |dy| - w_fall * fall_penalty - w_abs * ABS - w_energy * energy) / T
+        - w_zmp * zmp_error - w_cont * cycle_continuity,
+    in m/s (energy / T: mean mechanical power in W); ZMP error and continuity are not
+    accumulated over time and stay as they are. T is the time the gait was to play, not
+    the time to its fall: a gait that lunges and falls at once covers its few cm in the
+    whole T, so falling never buys speed, and the fall penalty costs penalty_m / T.
+
     Args:
-      metrics: ``evogait.metrics.compute_metrics`` of the rollout.
+      metrics: ``evogait.metrics.compute_metrics`` of the rollout (with 'play_s' for
+        'speed', which ``score.score`` adds).
       continuity_rad: the gait's cycle continuity in rad.
       w: the weights.
 
@@ -54,8 +67,11 @@ def fitness_of(metrics: dict, continuity_rad: float, w: FitnessConfig) -> float:
     """
     if metrics["unstable"]:
         return float("-inf")
-    d = metrics["straightness_m"] if w.distance == "straightness" else metrics["distance_m"]
+    d = metrics["distance_m"] if w.distance == "euclidean" else metrics["straightness_m"]
     f = d - w.fall * metrics["fall_penalty_m"] - w.abs * metrics["abs_m"]
+    f -= w.energy * metrics["energy_j"]
+    if w.distance == "speed":
+        f /= metrics["play_s"]
     f -= w.zmp_error * (metrics["zmp_error_m"] or 0.0)
-    f -= w.energy * metrics["energy_j"] + w.cycle_continuity * continuity_rad
+    f -= w.cycle_continuity * continuity_rad
     return float(f) if np.isfinite(f) else float("-inf")

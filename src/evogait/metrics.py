@@ -359,6 +359,40 @@ def compute_metrics(traj: Trajectory, z_fall_m: float, penalty_m: float) -> dict
     }
 
 
+def walked_time(metrics: dict[str, Any]) -> float | None:
+    """Simulated time the robot walked: up to its fall, else the whole recording, in s.
+
+    Args:
+      metrics: ``compute_metrics`` of the rollout.
+    """
+    return metrics["time_to_fall_s"] if metrics["fell"] else metrics["sim_time_s"]
+
+
+def speed_m_s(metrics: dict[str, Any]) -> float | None:
+    """Walking speed: dx over the simulated time up to the fall (the whole run if it stood).
+
+    The one definition of a gait's speed (``evogait simulate --duration``, the metrics of
+    a timed scenario, ``robust.robustness``).
+
+    Args:
+      metrics: ``compute_metrics`` of the rollout.
+
+    Returns:
+      Speed in m/s; None without a finite dx or with no simulated time.
+    """
+    dx, time_s = metrics["dx_m"], walked_time(metrics)
+    return _json_float(dx / time_s) if dx is not None and time_s else None
+
+
+def play_time(traj: Trajectory) -> float:
+    """Gait time the rollout was to cover in s: ``Scenario.duration_s``, else cycles x period.
+
+    A fall ends the walk early but not this time: the per-unit-time fitness divides by it.
+    """
+    play = traj.extra.get("play_s")
+    return float(play) if play else float(traj.num_cycles * traj.period_s)
+
+
 MetricFn = Callable[["Trajectory", float], float]
 
 # Scalar metrics with the common signature f(traj, z_fall_m) -> float.

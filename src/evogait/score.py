@@ -25,7 +25,7 @@ import numpy as np
 from evogait import units
 from evogait.fitness import FitnessConfig, fitness_of
 from evogait.gait import Gait
-from evogait.metrics import compute_metrics, cycle_continuity
+from evogait.metrics import compute_metrics, cycle_continuity, play_time, speed_m_s
 from evogait.robot import pose
 from evogait.robot.build import build_model
 from evogait.sim.rollout import Simulator
@@ -70,9 +70,15 @@ def score(
 
     Returns:
       ``compute_metrics`` plus 'cycle_continuity_rad', 'fitness' (None when not finite)
-      and 'sim_steps' (physics steps actually simulated).
+      and 'sim_steps' (physics steps actually simulated). A timed rollout
+      (``Scenario.duration_s``) or the 'speed' fitness adds 'speed_m_s'
+      (``metrics.speed_m_s``) and 'play_s' (``metrics.play_time``); the cycle-based
+      default keeps its keys as they were.
     """
     m = compute_metrics(traj, z_fall_m, penalty_m)
+    if traj.extra.get("timed") or weights.distance == "speed":
+        m["speed_m_s"] = speed_m_s(m)
+        m["play_s"] = play_time(traj)
     m["cycle_continuity_rad"] = gait_continuity(gait, num_timestamps)
     f = fitness_of(m, m["cycle_continuity_rad"], weights)
     m["fitness"] = f if np.isfinite(f) else None

@@ -36,7 +36,12 @@ def warn(line: str) -> None:
 
 
 # Flags of model/simulate and the SimulateOptions fields that bound them.
-OPTION_KEYS = {"mass": "mass_kg", "cycles": "num_cycles", "moving_speed": "moving_speed"}
+OPTION_KEYS = {
+    "mass": "mass_kg",
+    "cycles": "num_cycles",
+    "moving_speed": "moving_speed",
+    "duration": "duration_s",
+}
 
 
 def options(**flags):

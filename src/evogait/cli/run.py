@@ -84,6 +84,13 @@ def model(
     help="AX-12 moving-speed register for every servo (0 = maximum, 1..1023).",
 )
 @servo_option
+@click.option(
+    "--duration",
+    type=float,
+    default=None,
+    help="Play the gait for this many simulated seconds instead of --cycles cycles "
+    "(prints its speed too).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 def simulate(
     gait_spec: str,
@@ -93,6 +100,7 @@ def simulate(
     cycles: int,
     moving_speed: int,
     servo: str,
+    duration: float | None,
     as_json: bool,
 ) -> None:
     """Play a gait on the simulated robot and print the thesis' metrics."""
@@ -105,16 +113,17 @@ def simulate(
     from evogait.sim.scenario import Scenario
 
     params = robot_params(mass, preset_name, robot, servo)
-    options(cycles=cycles, moving_speed=moving_speed)
+    options(cycles=cycles, moving_speed=moving_speed, duration=duration)
     params = replace(params, servo=replace(params.servo, moving_speed=moving_speed))
     gait = load_gait(gait_spec)
-    if cycles * gait.period_s > MAX_SIMULATED_S:
+    if duration is None and cycles * gait.period_s > MAX_SIMULATED_S:
         raise InputError(
             f"--cycles {cycles} of {gait.period_s:.6g} s is {cycles * gait.period_s:.6g} s of "
             f"simulation; at most {MAX_SIMULATED_S:g} s"
         )
     with Simulator() as sim:
-        (scored,) = simulate_and_score(sim, [gait], Scenario(robot=params, num_cycles=cycles))
+        scenario = Scenario(robot=params, num_cycles=cycles, duration_s=duration)
+        (scored,) = simulate_and_score(sim, [gait], scenario)
     # The run's metrics as evaluation computes them (score), less what only a run uses.
     result = {k: v for k, v in scored.metrics.items() if k not in ("fitness", "sim_steps")}
     result["gait"] = gait_spec
@@ -233,9 +242,14 @@ def resume(run_dir, workers, backend, address, allow_pickle) -> None:
 def _format_metrics(r: dict) -> str:
     fall = f"yes, at {r['time_to_fall_s']:.2f} s" if r["fell"] else "no"
     zmp = "n/a" if r["zmp_error_m"] is None else f"{r['zmp_error_m'] * 1000:.1f} mm"
+    played = (
+        f"{r['play_s']:.1f} s of {r['period_s']:.2f} s cycles"
+        if "speed_m_s" in r
+        else f"{r['cycles']} cycles of {r['period_s']:.2f} s"
+    )
     rows = [
-        f"gait {r['gait']} on a {r['mass_kg']:.2f} kg robot, {r['cycles']} cycles "
-        f"of {r['period_s']:.2f} s ({r['sim_time_s']:.1f} s simulated)",
+        f"gait {r['gait']} on a {r['mass_kg']:.2f} kg robot, {played} "
+        f"({r['sim_time_s']:.1f} s simulated)",
         f"  distance (eq. 2.4)        {r['distance_m']:+.3f} m",
         f"  dx, dy                    {r['dx_m']:+.3f} m, {r['dy_m']:+.3f} m",
         f"  straightness (eq. 4.1)    {r['straightness_m']:+.3f} m",
@@ -246,6 +260,9 @@ def _format_metrics(r: dict) -> str:
         f"  heading change            {r['heading_change_deg']:+.1f} deg (+ = left)",
         f"  cycle continuity          {r['cycle_continuity_rad']:.3f} rad",
     ]
+    if "speed_m_s" in r:  # a timed run (--duration)
+        speed = "n/a" if r["speed_m_s"] is None else f"{r['speed_m_s']:+.4f} m/s"
+        rows.append(f"  speed (dx / time walked)  {speed}")
     if r["unstable"]:
         rows.append(f"  WARNING: {r['error']}")
     return "\n".join(rows)

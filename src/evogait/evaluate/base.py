@@ -53,7 +53,9 @@ class EvalSpec:
     fitness: FitnessConfig = field(default_factory=FitnessConfig)
     """Fitness weights."""
     num_cycles: int = 5
-    """Gait cycles per rollout."""
+    """Gait cycles per rollout (unused when ``duration_s`` is set)."""
+    duration_s: float | None = None
+    """Fixed simulated time per rollout in s; None: ``num_cycles`` cycles of each gait."""
     moving_speed: int = 0
     """AX-12 moving-speed register of every servo (0 = maximum)."""
     sim_dt: float = 0.0025
@@ -89,6 +91,7 @@ class EvalSpec:
             sim_dt=self.sim_dt,
             servo=self.servo,
             model=self.model,
+            duration_s=self.duration_s,
         )
 
     def gaits(self, candidates: Sequence[Any] | np.ndarray) -> list[Gait]:

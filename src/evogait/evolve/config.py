@@ -50,6 +50,7 @@ from evogait.section import Section
 from evogait.sim.config import (  # noqa: F401 (re-exported)
     MAX_CYCLES,
     MAX_SIMULATED_S,
+    DurationS,
     MIN_SIM_DT,
     MovingSpeed,
     NumCycles,
@@ -500,6 +501,8 @@ class SimulateOptions(Section):
     """Gait cycles to play."""
     moving_speed: MovingSpeed = 0
     """AX-12 moving-speed register of every servo."""
+    duration_s: DurationS | None = None
+    """Fixed simulated time in s (``simulate --duration``); None: the cycles."""
 
 
 def parse_options(data: Any, labels: Mapping[str, str] | None = None) -> SimulateOptions:

@@ -145,6 +145,7 @@ def run_eval_spec(
         decode_fn=None if problem is None else problem.decode,
         fitness=cfg.fitness,
         num_cycles=sim.num_cycles,
+        duration_s=sim.duration_s,
         moving_speed=sim.moving_speed,
         sim_dt=sim.sim_dt,
         num_timestamps=cfg.search.num_timestamps,

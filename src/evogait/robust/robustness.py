@@ -17,6 +17,7 @@ import numpy as np
 
 from evogait.errors import InputError
 from evogait.gait import Gait
+from evogait.metrics import speed_m_s, walked_time
 from evogait.robot.params import RobotParams
 from evogait.robust.config import PARAMETERS, RandomiseConfig
 from evogait.robust.sampler import apply, draws, nominal
@@ -42,15 +43,12 @@ def outcome(gait: Gait, params: RobotParams, num_cycles: int) -> dict[str, Any]:
     with Simulator(1) as sim:
         (scored,) = simulate_and_score(sim, [gait], Scenario(robot=params, num_cycles=num_cycles))
     m = scored.metrics
-    time_s = m["time_to_fall_s"] if m["fell"] else m["sim_time_s"]
-    dx = m["dx_m"]
-    speed = dx / time_s if dx is not None and time_s else None
     return {
         "survived": not (m["fell"] or m["unstable"]),
-        "dx_m": dx,
-        "speed_m_s": speed,
+        "dx_m": m["dx_m"],
+        "speed_m_s": speed_m_s(m),
         "heading_change_deg": m["heading_change_deg"],
-        "time_s": time_s,
+        "time_s": walked_time(m),
     }
 
 

@@ -28,6 +28,8 @@ RECORD_DT = 0.02
 
 NumCycles = Annotated[int, Field(ge=1, le=MAX_CYCLES)]
 """Gait cycles to play."""
+DurationS = Annotated[float, Field(gt=0, le=MAX_SIMULATED_S)]
+"""Fixed simulated time per gait in s: above 0, at most MAX_SIMULATED_S."""
 MovingSpeed = Annotated[int, Field(ge=0, le=1023)]
 """AX-12 moving-speed register (address 32): 0 = maximum, else 0.111 rpm per unit."""
 
@@ -53,7 +55,11 @@ class SimulationConfig(Section):
     robot: RobotName = DEFAULT_ROBOT
     """Robot model (a key of evogait.robot.ROBOTS): 'bioloid-a', the Type A."""
     num_cycles: NumCycles = 5
-    """Gait cycles per evaluation (thesis: 5)."""
+    """Gait cycles per evaluation (thesis: 5); unused when ``duration_s`` is set."""
+    duration_s: DurationS | None = None
+    """Fixed simulated time every gait plays, in s, whatever its period (e.g. 30 s: gaits
+    of different periods compete per unit time; pair with ``[fitness] distance =
+    'speed'``). None: ``num_cycles`` cycles of each gait's period (the thesis)."""
     moving_speed: MovingSpeed = 0
     """AX-12 moving-speed register during evaluation (0 = maximum)."""
     sim_dt: SimDt = 0.0025
@@ -70,6 +76,7 @@ class SimulationConfig(Section):
 
 
 __all__ = [
+    "DurationS",
     "MAX_CYCLES",
     "MAX_SIMULATED_S",
     "MIN_SIM_DT",

@@ -110,7 +110,8 @@ class Simulator:
         return self._datas[key]
 
     def run(self, gaits: Sequence[GaitLike], scenario: Scenario) -> list[Trajectory]:
-        """Simulate each gait for ``scenario.num_cycles`` cycles from standing in its first pose.
+        """Simulate each gait for ``scenario.num_cycles`` cycles (or ``scenario.duration_s``
+        seconds) from standing in its first pose.
 
         Args:
           gaits: the batch; each needs ``period_s`` and ``joint_targets(time_s) ->
@@ -212,7 +213,10 @@ def _simulate(
     settle_steps = int(round(sc.settle_s / dt))
     every = int(round(sc.record_dt / dt))
     periods = np.array([float(g.period_s) for g in gaits])
-    gait_steps = np.round(sc.num_cycles * periods / dt).astype(int)
+    if sc.duration_s is None:
+        gait_steps = np.round(sc.num_cycles * periods / dt).astype(int)
+    else:  # a fixed time for every gait, whatever its period
+        gait_steps = np.full(nb, int(round(sc.duration_s / dt)))
     # Step j applies the controls of time j*dt and its sensors describe that instant;
     # gait time is (j - settle_steps) * dt. One extra step records the end of the last cycle.
     total_steps = settle_steps + gait_steps + 1
@@ -286,6 +290,7 @@ def _simulate(
             errors[i],
             every * dt,
             int(sim_steps[i]),
+            float(gait_steps[i] * dt),
         )
         for i in range(nb)
     ]
@@ -317,6 +322,7 @@ def _trajectory(
     error: str | None,
     record_dt: float,
     sim_steps: int,
+    play_s: float,
 ) -> Trajectory:
     qvel = sd[:, layout.qvel]
     # The servo's output torque includes its back-EMF term (modelled as joint damping).
@@ -341,5 +347,6 @@ def _trajectory(
         mass_kg=float(sc.robot.mass_kg),
         unstable=unstable,
         error=error,
-        extra={"sim_steps": sim_steps},
+        # play_s: the gait time the rollout was to cover (cycles x period, or duration_s).
+        extra={"sim_steps": sim_steps, "play_s": play_s, "timed": sc.duration_s is not None},
     )

@@ -16,7 +16,10 @@ class Scenario:
     robot: RobotParams = field(default_factory=RobotParams)
     """Robot model: mass, servo model (incl. moving speed), floor friction, physics dt."""
     num_cycles: int = 5
-    """Gait cycles to play (thesis 5.1: five)."""
+    """Gait cycles to play (thesis 5.1: five); ignored when ``duration_s`` is set."""
+    duration_s: float | None = None
+    """Simulated time every gait plays in s, whatever its period (fitness per unit time);
+    None: ``num_cycles`` cycles of each gait's own period (the thesis)."""
     settle_s: float = 1.0
     """Time the robot holds the gait's first pose before the gait starts (not recorded)."""
     record_dt: float = 0.02
@@ -37,6 +40,7 @@ class Scenario:
         sim_dt: float | None = None,
         servo: str = "measured",
         model: Overrides | None = None,
+        duration_s: float | None = None,
     ) -> Scenario:
         """A robot at ``mass_kg`` with every servo at ``moving_speed``.
 
@@ -49,18 +53,21 @@ class Scenario:
           servo: servo model, a key of ``robot.params.SERVO_MODELS``.
           model: identified parameters applied to that robot and servo (a robot
             file's overrides; None: none). ``moving_speed`` is set after them.
+          duration_s: fixed simulated time per gait in s (None: ``num_cycles`` cycles).
         """
         dt = {} if sim_dt is None else {"sim_dt": sim_dt}
         base = RobotParams(mass_kg=mass_kg, name=robot, servo=SERVO_MODELS[servo], **dt)
         if model is not None:
             base = model.apply(base)
         params = replace(base, servo=replace(base.servo, moving_speed=moving_speed))
-        return cls(robot=params, num_cycles=num_cycles)
+        return cls(robot=params, num_cycles=num_cycles, duration_s=duration_s)
 
     def __post_init__(self) -> None:
         dt = self.robot.sim_dt
         if self.num_cycles < 1:
             raise ValueError(f"num_cycles must be >= 1, got {self.num_cycles}")
+        if self.duration_s is not None and not self.duration_s > 0:
+            raise ValueError(f"duration_s must be > 0, got {self.duration_s}")
         if not dt > 0:
             raise ValueError(f"sim_dt must be > 0, got {dt}")
         for name in ("settle_s", "record_dt", "chunk_s"):
