@@ -27,10 +27,8 @@ def test_a_timed_scenario_plays_exactly_its_duration_whatever_the_period():
         assert s.metrics["play_s"] == pytest.approx(1.5)
         assert s.metrics["sim_time_s"] == pytest.approx(1.5)
         assert s.metrics["speed_m_s"] == pytest.approx(s.metrics["dx_m"] / 1.5)
-        if not s.metrics["fell"]:
-            assert s.fitness == pytest.approx(
-                (s.metrics["straightness_m"] - s.metrics["abs_m"] * 0) / 1.5
-            )
+        fall = s.metrics["fall_penalty_m"]  # default weights: fall 1, the rest 0
+        assert s.fitness == pytest.approx((s.metrics["straightness_m"] - fall) / 1.5)
 
 
 def test_the_default_scenario_keeps_its_metrics_keys():

@@ -50,8 +50,8 @@ from evogait.section import Section
 from evogait.sim.config import (  # noqa: F401 (re-exported)
     MAX_CYCLES,
     MAX_SIMULATED_S,
-    DurationS,
     MIN_SIM_DT,
+    DurationS,
     MovingSpeed,
     NumCycles,
     SimulationConfig,
