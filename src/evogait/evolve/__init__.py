@@ -2,7 +2,8 @@
 
 ``evogait.evolve.operators`` holds selection, crossover, mutation and initialisation
 (thesis sections 4.1 and 4.3-4.5) as pure numpy functions; ``ga.ThesisGA`` is the
-first strategy (init / ask / tell over ``state.GAState``); ``problem`` turns genomes into
+first strategy (init / ask / tell over ``state.GAState``), ``cmaes.CMAES`` the second
+(pycma's CMA-ES over ``state.CMAState``); ``problem`` turns genomes into
 gaits for evaluation; ``runner`` is the only loop. The registries below are the single
 source of the strategy and representation names (config literals derive from them).
 """
@@ -13,8 +14,12 @@ from typing import Any
 
 from evogait.registry import resolve
 
-STRATEGIES: dict[str, str] = {"thesis_ga": "evogait.evolve.ga:ThesisGA"}
-"""Strategy name -> its class, "module:class": ``cls(cfg)`` with init / ask / tell."""
+STRATEGIES: dict[str, str] = {
+    "thesis_ga": "evogait.evolve.ga:ThesisGA",
+    "cmaes": "evogait.evolve.cmaes:CMAES",
+}
+"""Strategy name -> its class, "module:class": ``cls(cfg)`` with init / ask / tell,
+``initial_population``, ``diversity`` and ``state_class`` (its checkpoint state)."""
 REPRESENTATIONS: dict[str, str] = {"matrix": "evogait.evolve.problem:TickMatrix"}
 """Genome representation name -> its problem class: ``cls(template, num_timestamps)``."""
 

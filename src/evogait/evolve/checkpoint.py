@@ -2,8 +2,10 @@
 
 A checkpoint is an uncompressed ``.npz`` read with ``allow_pickle=False``: the arrays
 ``population`` and ``fitness``, a UTF-8 JSON ``header`` (format, version, stage,
-generation, metrics, history, stage bests and the SHA-256 of the config it belongs to)
-and ``sha256``, the digest of all of them. Opening one never runs code; a bit flip
+generation, metrics, history, stage bests and the SHA-256 of the config it belongs to),
+the numeric arrays of a strategy's own state (``strategy_state``, members
+``strategy.<name>``; none for the thesis GA, whose checkpoints are unchanged) and
+``sha256``, the digest of all of them. Opening one never runs code; a bit flip
 anywhere fails the digest. Checkpoints of evogait <= 0.1 were pickles (``.pkl``): they are
 read only when the caller opts in (``allow_pickle=True``), since unpickling a crafted file
 runs arbitrary code.
@@ -30,6 +32,7 @@ KEEP_LAST = 3
 _NAME = re.compile(r"^s(\d{2,})_g(\d{6,})\.(npz|pkl)$")
 _MEMBERS = {"header.npy", "population.npy", "fitness.npy", "sha256.npy"}
 _HEADER_KEYS = {"stage", "generation", "metrics", "history", "stage_bests", "config_sha256"}
+_STRATEGY = re.compile(r"^strategy\.([a-z][a-z0-9_]{0,31})\.npy$")
 _MAX_BYTES = 1 << 30  # far above any population a machine can evaluate
 
 
@@ -45,11 +48,20 @@ def checkpoint_dir(run_dir: Path) -> Path:
     return Path(run_dir) / "checkpoints"
 
 
-def _digest(header: bytes, population: np.ndarray, fitness: np.ndarray) -> str:
+def _digest(
+    header: bytes,
+    population: np.ndarray,
+    fitness: np.ndarray,
+    extra: dict[str, np.ndarray] | None = None,
+) -> str:
     h = hashlib.sha256(f"{FORMAT}/{VERSION}\n".encode())
     h.update(len(header).to_bytes(8, "little") + header)
     for a in (population, fitness):
         h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(np.ascontiguousarray(a).tobytes())
+    for name in sorted(extra or {}):  # none: the digest of a thesis-GA checkpoint
+        a = extra[name]
+        h.update(f"strategy.{name}{a.dtype.str}{a.shape}".encode())
         h.update(np.ascontiguousarray(a).tobytes())
     return h.hexdigest()
 
@@ -60,7 +72,8 @@ def save_checkpoint(run_dir: Path, state: dict, config_sha256: str) -> Path:
     Args:
       run_dir: the run directory.
       state: 'stage', 'generation', 'population' (P, M, T), 'fitness' (P,), 'metrics'
-        (P dicts), 'history' (log rows so far) and 'stage_bests' (gait documents).
+        (P dicts), 'history' (log rows so far) and 'stage_bests' (gait documents);
+        optionally 'strategy_state', a strategy's own numeric arrays by name.
       config_sha256: digest of the run's config (``rundir.config_sha256``).
     """
     folder = checkpoint_dir(run_dir)
@@ -77,8 +90,14 @@ def save_checkpoint(run_dir: Path, state: dict, config_sha256: str) -> Path:
         "history": state["history"],
         "stage_bests": state["stage_bests"],
     }
+    extra = {}
+    for name, a in (state.get("strategy_state") or {}).items():
+        a = np.array(a, order="C")  # a copy that keeps 0-d arrays 0-d
+        if not _STRATEGY.match(f"strategy.{name}.npy") or a.dtype.kind not in "iuf":
+            raise ValueError(f"strategy state {name!r}: not a named numeric array")
+        extra[name] = a
     header_bytes = json.dumps(header, separators=(",", ":")).encode()
-    digest = _digest(header_bytes, population, fitness)
+    digest = _digest(header_bytes, population, fitness, extra)
     buf = io.BytesIO()
     np.savez(
         buf,
@@ -86,6 +105,7 @@ def save_checkpoint(run_dir: Path, state: dict, config_sha256: str) -> Path:
         population=population,
         fitness=fitness,
         sha256=np.frombuffer(digest.encode(), dtype=np.uint8),
+        **{f"strategy.{name}": a for name, a in extra.items()},
     )
     path = folder / f"s{header['stage']:02d}_g{header['generation']:06d}.npz"
     atomic_write_bytes(path, buf.getvalue())
@@ -136,12 +156,19 @@ def load_checkpoint(path: Path, *, allow_pickle: bool = False) -> dict:
             infos = z.infolist()
             names = {i.filename for i in infos}
             stored = all(i.compress_type == zipfile.ZIP_STORED for i in infos)
-            if names != _MEMBERS or len(infos) != len(_MEMBERS) or not stored:
+            extra_names = {n for n in names - _MEMBERS if _STRATEGY.match(n)}
+            if (
+                names != _MEMBERS | extra_names
+                or len(infos) != len(names)
+                or not _MEMBERS <= names
+                or not stored
+            ):
                 raise DamagedCheckpointError(f"{path}: damaged checkpoint (unexpected contents)")
             if sum(i.file_size for i in infos) > len(raw):
                 raise DamagedCheckpointError(f"{path}: damaged checkpoint (inconsistent sizes)")
         with np.load(io.BytesIO(raw), allow_pickle=False) as z:
             arrays = {k: z[k] for k in ("header", "population", "fitness", "sha256")}
+            extra = {_STRATEGY.match(n)[1]: z[n[:-4]] for n in sorted(extra_names)}
     except CheckpointError:
         raise
     except Exception as exc:  # a damaged zip or array raises many kinds of error
@@ -154,7 +181,9 @@ def load_checkpoint(path: Path, *, allow_pickle: bool = False) -> dict:
     if (
         arrays["header"].dtype != np.uint8
         or arrays["sha256"].dtype != np.uint8
-        or arrays["sha256"].tobytes().decode("ascii", "replace") != _digest(header_bytes, pop, fit)
+        or arrays["sha256"].tobytes().decode("ascii", "replace")
+        != _digest(header_bytes, pop, fit, extra)
+        or any(a.dtype.kind not in "iuf" for a in extra.values())
     ):
         raise DamagedCheckpointError(f"{path}: damaged checkpoint (content hash does not match)")
     try:
@@ -167,7 +196,8 @@ def load_checkpoint(path: Path, *, allow_pickle: bool = False) -> dict:
         raise CheckpointError(f"{path}: unsupported checkpoint version {header.get('version')!r}")
     if not set(header) >= _HEADER_KEYS:
         raise CheckpointError(f"{path}: not an evogait checkpoint (header lacks fields)")
-    return _checked(path, {**header, "population": pop, "fitness": fit})
+    state = {**header, "population": pop, "fitness": fit, "strategy_state": extra}
+    return _checked(path, state)
 
 
 def _load_pickle(path: Path) -> dict:
@@ -186,7 +216,7 @@ def _load_pickle(path: Path) -> dict:
     state = {k: state[k] for k in keys}
     state["population"] = np.asarray(state["population"])
     state["fitness"] = np.asarray(state["fitness"], dtype=np.float64)
-    return _checked(path, {**state, "config_sha256": None})
+    return _checked(path, {**state, "config_sha256": None, "strategy_state": {}})
 
 
 def _checked(path: Path, state: dict) -> dict:

@@ -134,11 +134,19 @@ class InitConfig(Section):
     """Per-gene mutation rate used to make the initial copies."""
 
 
+class CMAESConfig(Section):
+    """``[search.cmaes]``: CMA-ES (strategy 'cmaes', pycma); ignored by the thesis GA."""
+
+    sigma0: float = Field(0.05, gt=0, le=1)
+    """Initial step size as a fraction of the tick range (0.05: about 51 ticks)."""
+
+
 class SearchConfig(Section):
     """``[search]``: the strategy, its genome representation and the GA's operators."""
 
     strategy: Literal[tuple(STRATEGIES)] = "thesis_ga"  # type: ignore[valid-type]
-    """Search strategy (a key of evolve.STRATEGIES): 'thesis_ga', the thesis' GA."""
+    """Search strategy (a key of evolve.STRATEGIES): 'thesis_ga', the thesis' GA;
+    'cmaes', CMA-ES (pycma) from the start gait, its population population_size."""
     representation: Literal[tuple(REPRESENTATIONS)] = "matrix"  # type: ignore[valid-type]
     """Genome representation (a key of evolve.REPRESENTATIONS): 'matrix', motors x
     timestamps in AX-12 ticks (thesis eq. 3.3)."""
@@ -169,15 +177,22 @@ class SearchConfig(Section):
     num_timestamps: int = Field(40, ge=3, le=MAX_NUM_TIMESTAMPS)
     """Columns of the genome matrix (motors x timestamps)."""
     init: InitConfig = InitConfig()
+    cmaes: CMAESConfig = CMAESConfig()
 
     @model_validator(mode="after")
     def _check(self) -> SearchConfig:
-        if self.num_elites >= self.population_size:
+        if self.strategy == "cmaes" and self.init.source == "random":
+            raise ValueError(
+                "init.source 'random' has no start gait for strategy 'cmaes' (its mean); "
+                "use 'gait' or 'population'"
+            )
+        ga = self.strategy == "thesis_ga"  # the GA's operators decide nothing for CMA-ES
+        if ga and self.num_elites >= self.population_size:
             raise ValueError(
                 f"num_elites ({self.num_elites}) must be smaller than population_size "
                 f"({self.population_size})"
             )
-        if self.tournament_size > self.population_size:
+        if ga and self.tournament_size > self.population_size:
             raise ValueError(
                 f"tournament_size ({self.tournament_size}) is larger than population_size "
                 f"({self.population_size})"
@@ -340,7 +355,8 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     then the default ``randomise`` ranges, which decide nothing when it is off; a
     robust run without its ranges stays without them (``missing_fields`` names them).
     A ``[simulation]`` without ``model`` (before robot files) gets it empty: the plain
-    robot, which is what such runs simulated.
+    robot, which is what such runs simulated. A thesis-GA ``[search]`` without ``cmaes``
+    (before CMA-ES) gets its defaults, which that strategy never reads.
     The run's digest stays that of the file as written (``rundir.config_sha256`` of the
     raw mapping).
     """
@@ -351,6 +367,10 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     if isinstance(sim, Mapping) and "model" not in sim:
         # Runs before robot files simulated the plain robot: no overrides.
         out["simulation"] = {**sim, "model": RobotModel().model_dump(mode="json")}
+    search = out.get("search")
+    if isinstance(search, Mapping) and "cmaes" not in search and search.get("strategy") != "cmaes":
+        # Runs before CMA-ES: [search.cmaes] decides nothing for the thesis GA.
+        out["search"] = {**search, "cmaes": CMAESConfig().model_dump(mode="json")}
     ranges = out.get("randomise")
     if isinstance(ranges, Mapping):
         out["randomise"] = {**{k: list(v) for k, v in ADDED_RANGES.items()}, **ranges}

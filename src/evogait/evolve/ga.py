@@ -147,6 +147,8 @@ class ThesisGA:
     """
 
     name = "thesis_ga"
+    state_class = GAState
+    """What ``from_dict`` rebuilds a checkpoint's state as."""
 
     def __init__(self, cfg: Any, lo: float = TICK_LO, hi: float = TICK_HI):
         """Args: cfg: the search settings (a ``SearchConfig``); lo, hi: gene bounds."""
@@ -157,8 +159,9 @@ class ThesisGA:
         """Generation 0 around ``base`` (``initial_population``)."""
         return initial_population(rng, self.cfg, base, self.lo, self.hi)
 
-    def init(self, population: np.ndarray) -> GAState:
-        """A state of ``population``, none of it evaluated yet."""
+    def init(self, population: np.ndarray, fitness: np.ndarray | None = None) -> GAState:
+        """A state of ``population``, none of it evaluated yet (``fitness``, the previous
+        stage's, is not used: the GA hands over the whole population)."""
         n = len(population)
         return GAState(np.asarray(population), np.full(n, np.nan), (None,) * n)
 

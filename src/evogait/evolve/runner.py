@@ -256,15 +256,17 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
     problem = make_problem(search.representation, template, search.num_timestamps)
     strategy = make_strategy(search.strategy, search)
     spec = run_eval_spec(cfg, problem)
-    ga_state = None if state is None else GAState.from_dict(state)
+    ga_state = None if state is None else strategy.state_class.from_dict(state)
     ev = cfg.evaluation
     evaluator = make_evaluator(ev.backend, ev.workers, ev.address)
     with evaluator as evaluate:
         while s < len(cfg.stages):
             t0 = time.monotonic()
             if g == 0:  # a stage starts from the previous stage's final population
-                pop = _initial(cfg, problem, strategy, allow_pickle) if s == 0 else None
-                ga_state = strategy.init(ga_state.population if pop is None else pop)
+                if s == 0:
+                    ga_state = strategy.init(_initial(cfg, problem, strategy, allow_pickle))
+                else:
+                    ga_state = strategy.init(ga_state.population, ga_state.fitness)
             genomes, ga_state = strategy.ask(np.random.default_rng([cfg.seed, s, g]), ga_state)
             if cfg.robust.trials:
                 # This generation's variants are new: the elites' scores are of others.

@@ -43,3 +43,49 @@ class GAState:
     def best_index(self) -> int:
         """Index of the fittest evaluated member (the lowest on ties; -inf/NaN never win)."""
         return int(np.argmax(np.where(np.isfinite(self.fitness), self.fitness, -np.inf)))
+
+
+@dataclass(frozen=True)
+class CMAState(GAState):
+    """One generation of CMA-ES (``evolve.cmaes``): a GAState plus what rebuilds pycma.
+
+    pycma's object is not data, so the state keeps what recreates it exactly: the stage's
+    start mean, its sampler seed and the fitness of every generation told in this stage
+    (replayed through ask/tell on resume, no physics). ``population`` is the generation
+    CMA asked last, in its order. Size: (generations of the stage) x P floats of history,
+    e.g. 1000 x 100 x 8 bytes = 0.8 MB, plus the (M, T) mean.
+    """
+
+    mean: np.ndarray | None = None
+    """(M, T) start mean in ticks of this stage (the start gait or the last stage's best)."""
+    seed: int = 0
+    """Seed of CMA's sampler for this stage (0: not drawn yet, CMA not started)."""
+    history: np.ndarray | None = None
+    """(G, P) fitness of the G generations told in this stage (the last is ``fitness``)."""
+
+    def as_dict(self) -> dict:
+        """GAState's fields plus 'strategy_state': 'mean', 'seed', 'history' arrays."""
+        return {
+            **super().as_dict(),
+            "strategy_state": {
+                "mean": np.asarray(self.mean, dtype=np.float64),
+                "seed": np.asarray(self.seed, dtype=np.int64),
+                "history": np.asarray(self.history, dtype=np.float64),
+            },
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> CMAState:
+        """The state of a checkpoint written by ``as_dict``."""
+        base = GAState.from_dict(data)
+        extra = data.get("strategy_state") or {}
+        if set(extra) != {"mean", "seed", "history"}:
+            raise ValueError("not a CMA-ES checkpoint (it lacks the CMA-ES state)")
+        return cls(
+            base.population,
+            base.fitness,
+            base.metrics,
+            mean=np.asarray(extra["mean"], dtype=np.float64),
+            seed=int(extra["seed"]),
+            history=np.asarray(extra["history"], dtype=np.float64),
+        )
