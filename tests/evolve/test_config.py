@@ -250,6 +250,7 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
         "search": {
             **SECTIONED["search"],
             **{k: C.ADDED_FIELDS[k] for k in ("strategy", "representation")},
+            "cmaes": C.CMAESConfig().model_dump(mode="json"),  # before CMA-ES
         },
         "simulation": {
             **SECTIONED["simulation"],
