@@ -80,7 +80,7 @@ def test_a_tiny_cmaes_run_logs_each_generations_best(tmp_path):
     assert best["meta"]["metrics"]["distance_m"] == rows[-1]["best_distance_m"]
 
 
-def test_interrupted_and_resumed_equals_uninterrupted_on_any_backend(tmp_path):
+def test_interrupted_and_resumed_equals_uninterrupted_on_any_backend(tmp_path, monkeypatch):
     ref = create_run(cfg_with(), tmp_path / "ref")
     run_evolution(ref)
     two = create_run(cfg_with(workers=2), tmp_path / "threads2")
@@ -95,7 +95,11 @@ def test_interrupted_and_resumed_equals_uninterrupted_on_any_backend(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         run_evolution(run, progress_fn=stop_after_gen_1)
     assert find_latest(run).name == "s00_g000001.npz" and not (run / "best.json").exists()
-    run_evolution(run, execution={"backend": "processes", "workers": 2})  # replays CMA
+    replays = []
+    replay = CMAES.replay
+    monkeypatch.setattr(CMAES, "replay", lambda self, st: replays.append(1) or replay(self, st))
+    run_evolution(run, execution={"backend": "processes", "workers": 2})
+    assert replays == [1]  # rebuilt once from the checkpoint, then the live object
     assert_same_run(ref, run)
     a, b = load_checkpoint(find_latest(ref)), load_checkpoint(find_latest(run))
     for key in ("mean", "seed", "history"):
@@ -132,7 +136,7 @@ def test_bad_cmaes_configs_are_one_line(change, key):
 
 def test_the_thesis_ga_config_is_unchanged_and_old_run_configs_still_read():
     ga = parse_config(TINY)
-    assert ga.search.strategy == "thesis_ga" and ga.search.cmaes.sigma0 == 0.05
+    assert ga.search.strategy == "thesis_ga" and ga.search.cmaes.sigma0 == 0.003
     with pytest.raises(ConfigError, match="num_elites"):
         parse_config({**TINY, "num_elites": 8})
     assert cfg_with(num_elites=8).search.strategy == "cmaes"  # GA operators not checked

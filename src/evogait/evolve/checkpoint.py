@@ -157,12 +157,7 @@ def load_checkpoint(path: Path, *, allow_pickle: bool = False) -> dict:
             names = {i.filename for i in infos}
             stored = all(i.compress_type == zipfile.ZIP_STORED for i in infos)
             extra_names = {n for n in names - _MEMBERS if _STRATEGY.match(n)}
-            if (
-                names != _MEMBERS | extra_names
-                or len(infos) != len(names)
-                or not _MEMBERS <= names
-                or not stored
-            ):
+            if names != _MEMBERS | extra_names or len(infos) != len(names) or not stored:
                 raise DamagedCheckpointError(f"{path}: damaged checkpoint (unexpected contents)")
             if sum(i.file_size for i in infos) > len(raw):
                 raise DamagedCheckpointError(f"{path}: damaged checkpoint (inconsistent sizes)")

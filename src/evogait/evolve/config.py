@@ -137,8 +137,9 @@ class InitConfig(Section):
 class CMAESConfig(Section):
     """``[search.cmaes]``: CMA-ES (strategy 'cmaes', pycma); ignored by the thesis GA."""
 
-    sigma0: float = Field(0.05, gt=0, le=1)
-    """Initial step size as a fraction of the tick range (0.05: about 51 ticks)."""
+    sigma0: float = Field(0.003, gt=0, le=1)
+    """Initial step size as a fraction of the tick range (0.003: about 3 ticks per gene;
+    at 0.05, 51 ticks, every sampled gait of the tiny test run fell)."""
 
 
 class SearchConfig(Section):
