@@ -53,7 +53,9 @@ class CMAState(GAState):
     start mean, its sampler seed and the fitness of every generation told in this stage
     (replayed through ask/tell on resume, no physics). ``population`` is the generation
     CMA asked last, in its order. Size: (generations of the stage) x P floats of history,
-    e.g. 1000 x 100 x 8 bytes = 0.8 MB, plus the (M, T) mean.
+    e.g. 1000 x 100 x 8 bytes = 0.8 MB, plus the (M, T) mean. Replay costs what pycma's
+    own ask/tell cost: about 23 ms a generation for 400 genes x 100 (measured on a shared
+    2-core machine), so about 23 s to resume at generation 1000 of a stage.
     """
 
     mean: np.ndarray | None = None
