@@ -256,6 +256,7 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
             **SECTIONED["simulation"],
             "servo": "formula",
             "model": {"servo": {}, "body": {}},  # before robot files: the plain robot
+            "duration_s": None,  # before timed scenarios: its cycles
         },
     } | {name: section().model_dump(mode="json") for name, section in C.OFF_SECTIONS.items()}
     assert parse_config(C.migrate_config(flat)).simulation.servo == "formula"

@@ -357,7 +357,8 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     then the default ``randomise`` ranges, which decide nothing when it is off; a
     robust run without its ranges stays without them (``missing_fields`` names them).
     A ``[simulation]`` without ``model`` (before robot files) gets it empty: the plain
-    robot, which is what such runs simulated. A thesis-GA ``[search]`` without ``cmaes``
+    robot, which is what such runs simulated, and without ``duration_s`` plays its
+    cycles. A thesis-GA ``[search]`` without ``cmaes``
     (before CMA-ES) gets its defaults, which that strategy never reads.
     The run's digest stays that of the file as written (``rundir.config_sha256`` of the
     raw mapping).
@@ -368,7 +369,10 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
         out["simulation"] = sim = {**sim, "servo": OLD_SERVO}
     if isinstance(sim, Mapping) and "model" not in sim:
         # Runs before robot files simulated the plain robot: no overrides.
-        out["simulation"] = {**sim, "model": RobotModel().model_dump(mode="json")}
+        out["simulation"] = sim = {**sim, "model": RobotModel().model_dump(mode="json")}
+    if isinstance(sim, Mapping) and "duration_s" not in sim:
+        # Runs before timed scenarios played their cycles.
+        out["simulation"] = {**sim, "duration_s": None}
     search = out.get("search")
     if isinstance(search, Mapping) and "cmaes" not in search and search.get("strategy") != "cmaes":
         # Runs before CMA-ES: [search.cmaes] decides nothing for the thesis GA.
