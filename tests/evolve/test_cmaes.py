@@ -8,7 +8,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from tiny_run import TINY, assert_same_run
+from tiny_run import TINY, assert_same_run, interrupt_after_generation_1
 
 from evogait.evolve.checkpoint import find_latest, list_checkpoints, load_checkpoint
 from evogait.evolve.cmaes import CMAES, PENALTY, cma_values
@@ -87,14 +87,7 @@ def test_interrupted_and_resumed_equals_uninterrupted_on_any_backend(tmp_path, m
     run_evolution(two)
     assert_same_run(ref, two)
     run = create_run(cfg_with(), tmp_path / "run")
-
-    def stop_after_gen_1(row):
-        if row["generation"] == 1:
-            raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        run_evolution(run, progress_fn=stop_after_gen_1)
-    assert find_latest(run).name == "s00_g000001.npz" and not (run / "best.json").exists()
+    interrupt_after_generation_1(run)
     replays = []
     replay = CMAES.replay
     monkeypatch.setattr(CMAES, "replay", lambda self, st: replays.append(1) or replay(self, st))

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from tiny_run import TINY, assert_same_run
+from tiny_run import TINY, assert_same_run, interrupt_after_generation_1
 
 from evogait.evaluate.base import evaluate_genomes
 from evogait.evolve.checkpoint import find_latest, load_checkpoint
@@ -96,14 +96,7 @@ def test_interrupted_robust_run_resumes_to_the_uninterrupted_result(tmp_path):
     ref = create_run(robust_cfg(), tmp_path / "ref")
     run_evolution(ref)
     run = create_run(robust_cfg(), tmp_path / "run")
-
-    def stop_after_gen_1(row):
-        if row["generation"] == 1:
-            raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        run_evolution(run, progress_fn=stop_after_gen_1)
-    assert find_latest(run).name == "s00_g000001.npz" and not (run / "best.json").exists()
+    interrupt_after_generation_1(run)
     run_evolution(run)
     assert_same_run(ref, run)
 

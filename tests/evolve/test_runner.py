@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 import pytest
-from tiny_run import TINY, assert_same_run
+from tiny_run import TINY, assert_same_run, interrupt_after_generation_1
 
 from evogait.evolve.checkpoint import find_latest, load_checkpoint
 from evogait.evolve.config import ConfigError, FitnessConfig, parse_config
@@ -210,14 +210,7 @@ def test_interrupted_on_threads_resumed_on_processes_equals_uninterrupted(tmp_pa
     ref = create_run(cfg_with(), tmp_path / "ref")
     run_evolution(ref)
     run = create_run(cfg_with(), tmp_path / "run")
-
-    def stop_after_gen_1(row):
-        if row["generation"] == 1:
-            raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        run_evolution(run, progress_fn=stop_after_gen_1)
-    assert find_latest(run).name == "s00_g000001.npz" and not (run / "best.json").exists()
+    interrupt_after_generation_1(run)
     run_evolution(run, execution={"backend": "processes", "workers": 2})
     assert_same_run(ref, run)
 

@@ -40,3 +40,18 @@ def assert_same_run(a: Path, b: Path) -> None:
     assert sa["metrics"] == sb["metrics"]
     assert ba == bb
     assert ra == rb
+
+
+def interrupt_after_generation_1(run: Path) -> None:
+    """Run ``run`` until Ctrl-C after its generation 1 (checkpoint s00_g000001 only)."""
+    import pytest
+
+    from evogait.evolve.runner import run_evolution
+
+    def stop_after_gen_1(row: dict) -> None:
+        if row["generation"] == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_evolution(run, progress_fn=stop_after_gen_1)
+    assert find_latest(run).name == "s00_g000001.npz" and not (run / "best.json").exists()
