@@ -442,3 +442,23 @@ class AX12Bus:
                     continue
                 if servo_id != 0xFE:
                     self._reply(servo)
+
+
+def interrupt_after_syncs(emu: AX12Bus, argv: list[str], count: int = 15) -> tuple[int, str]:
+    """Run ``python -m evogait.cli ARGV`` on ``emu``, send SIGINT after ``count`` sync
+    writes, and return (exit status, stderr)."""
+    import signal
+    import subprocess
+    import sys
+
+    process = subprocess.Popen(
+        [sys.executable, "-m", "evogait.cli", *argv],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 20
+    while len(emu.syncs()) < count and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.02)
+    assert len(emu.syncs()) >= count, process.communicate(timeout=5)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=10)
+    return process.returncode, stderr

@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 import os
 import select
-import signal
-import subprocess
 import sys
 import time
 import tty
@@ -14,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ax12_emulator import AX12Bus, instruction_packet
+from ax12_emulator import AX12Bus, instruction_packet, interrupt_after_syncs
 from click.testing import CliRunner
 
 from evogait.cli import cli
@@ -210,19 +208,11 @@ def test_port_errors_are_one_line(tmp_path, gait_file):
 
 def test_ctrl_c_switches_torque_off(tmp_path, gait_file):
     with AX12Bus(tmp_path, positions=PRESENT) as emu:
-        process = subprocess.Popen(
-            [sys.executable, "-m", "evogait.cli", "play", str(gait_file),
-             "--port", str(emu.path), "--cycles", "0", *LATENCY],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
-        deadline = time.monotonic() + 20
-        while len(emu.syncs()) < 15 and time.monotonic() < deadline and process.poll() is None:
-            time.sleep(0.02)
-        assert len(emu.syncs()) >= 15, process.communicate(timeout=5)
-        process.send_signal(signal.SIGINT)
-        _, stderr = process.communicate(timeout=10)
+        returncode, stderr = interrupt_after_syncs(
+            emu, ["play", str(gait_file), "--port", str(emu.path), "--cycles", "0", *LATENCY]
+        )
         torque = emu.torque()
-    assert process.returncode == 130, stderr
+    assert returncode == 130, stderr
     assert "interrupted" in stderr and "torque is off on all servos" in stderr
     assert set(torque.values()) == {0}
     _check_every_command_was_safe(emu)

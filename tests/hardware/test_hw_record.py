@@ -3,14 +3,11 @@
 from __future__ import annotations
 
 import math
-import signal
-import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
-from ax12_emulator import AX12Bus
+from ax12_emulator import AX12Bus, interrupt_after_syncs
 from click.testing import CliRunner
 from test_hw_bus import LATENCY, PRESENT, _check_every_command_was_safe
 
@@ -175,19 +172,22 @@ def test_an_error_mid_recording_saves_the_partial_recording(tmp_path, gait_file)
 def test_ctrl_c_mid_recording_switches_torque_off_and_saves(tmp_path, gait_file):
     out = tmp_path / "rec.json"
     with AX12Bus(tmp_path, positions=PRESENT, tau_s=TAU_S) as emu:
-        process = subprocess.Popen(
-            [sys.executable, "-m", "evogait.cli", "record", str(gait_file),
-             "--port", str(emu.path), "--out", str(out), "--cycles", "0", *LATENCY],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
-        deadline = time.monotonic() + 20
-        while len(emu.syncs()) < 15 and time.monotonic() < deadline and process.poll() is None:
-            time.sleep(0.02)
-        assert len(emu.syncs()) >= 15, process.communicate(timeout=5)
-        process.send_signal(signal.SIGINT)
-        _, stderr = process.communicate(timeout=10)
+        returncode, stderr = interrupt_after_syncs(
+            emu,
+            [
+                "record",
+                str(gait_file),
+                "--port",
+                str(emu.path),
+                "--out",
+                str(out),
+                "--cycles",
+                "0",
+                *LATENCY,
+            ],
+        )
         torque = emu.torque()
-    assert process.returncode == 130, stderr
+    assert returncode == 130, stderr
     assert "interrupted" in stderr and "torque is off on all servos" in stderr
     assert "written to" in stderr
     assert set(torque.values()) == {0}
