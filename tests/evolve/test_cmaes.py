@@ -118,7 +118,6 @@ def test_each_stage_restarts_cma_from_the_last_stages_best(tmp_path):
         ({"cmaes": {"sigma0": 0}}, "cmaes.sigma0"),
         ({"cmaes": {"sigma0": 2.0}}, "cmaes.sigma0"),
         ({"cmaes": {"sigma": 0.1}}, "cmaes.sigma"),
-        ({"init": {"source": "random"}}, "init.source 'random'"),
     ],
 )
 def test_bad_cmaes_configs_are_one_line(change, key):

@@ -251,6 +251,8 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
             **SECTIONED["search"],
             **{k: C.ADDED_FIELDS[k] for k in ("strategy", "representation")},
             "cmaes": C.CMAESConfig().model_dump(mode="json"),  # before CMA-ES
+            "period": C.PeriodConfig().model_dump(mode="json"),  # before the period gene
+            "oscillator": C.OscillatorConfig().model_dump(mode="json"),
         },
         "simulation": {
             **SECTIONED["simulation"],

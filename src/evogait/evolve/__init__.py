@@ -20,8 +20,12 @@ STRATEGIES: dict[str, str] = {
 }
 """Strategy name -> its class, "module:class": ``cls(cfg)`` with init / ask / tell,
 ``initial_population``, ``diversity`` and ``state_class`` (its checkpoint state)."""
-REPRESENTATIONS: dict[str, str] = {"matrix": "evogait.evolve.problem:TickMatrix"}
-"""Genome representation name -> its problem class: ``cls(template, num_timestamps)``."""
+REPRESENTATIONS: dict[str, str] = {
+    "matrix": "evogait.evolve.problem:TickMatrix",
+    "oscillator": "evogait.evolve.oscillator:Oscillator",
+}
+"""Genome representation name -> its problem class: ``cls(template, **options)``
+(``problem.make_run_problem`` passes a run's options)."""
 
 
 def make_strategy(name: str, cfg: Any) -> Any:
@@ -29,9 +33,9 @@ def make_strategy(name: str, cfg: Any) -> Any:
     return resolve(STRATEGIES, name, "strategy")(cfg)
 
 
-def make_problem(name: str, template: Any, num_timestamps: int) -> Any:
+def make_problem(name: str, template: Any, **options: Any) -> Any:
     """The problem of representation ``name`` over ``template`` (a Gait)."""
-    return resolve(REPRESENTATIONS, name, "representation")(template, num_timestamps)
+    return resolve(REPRESENTATIONS, name, "representation")(template, **options)
 
 
 __all__ = ["REPRESENTATIONS", "STRATEGIES", "make_problem", "make_strategy"]

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from evogait.evolve.ga import TICK_HI, TICK_LO, diversity
+from evogait.evolve.ga import TICK_HI, TICK_LO, diversity, initial_population
 from evogait.evolve.state import CMAState
 
 PENALTY = 1e12
@@ -67,7 +67,12 @@ class CMAES:
         self._live: tuple | None = None  # (seed, history, asked X or None, es)
 
     def initial_population(self, rng: np.random.Generator, base: np.ndarray) -> np.ndarray:
-        """``base`` repeated (no draws): CMA starts at it; its first ask samples around it."""
+        """``base`` repeated (no draws): CMA starts at it; its first ask samples around it.
+
+        From scratch (``init.source = "random"``): the thesis GA's random generation 0
+        (the same draws), whose first member becomes CMA's mean."""
+        if self.cfg.init.source == "random":
+            return initial_population(rng, self.cfg, base, self.lo, self.hi)
         return np.repeat(np.asarray(base, dtype=np.float64)[None], self.cfg.population_size, 0)
 
     def init(self, population: np.ndarray, fitness: np.ndarray | None = None) -> CMAState:

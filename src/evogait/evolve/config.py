@@ -143,6 +143,38 @@ class CMAESConfig(Section):
     at 0.05, 51 ticks, every sampled gait of the tiny test run fell)."""
 
 
+class PeriodConfig(Section):
+    """``[search.period]``: the time base as a gene (seconds per cycle, ``evolve.timebase``)."""
+
+    evolve: bool = False
+    """Search the period with the gait's shape; False: the start gait's period (the thesis)."""
+    min_s: float = Field(0.4, ge=MIN_PERIOD_S, le=MAX_PERIOD_S)
+    """Shortest period the gene can ask for, in s (a gait is never played faster than its
+    joints can follow at the servos' top speed, whatever this says)."""
+    max_s: float = Field(12.0, ge=MIN_PERIOD_S, le=MAX_PERIOD_S)
+    """Longest period, in s (the original gait: 11.8 s)."""
+
+    @model_validator(mode="after")
+    def _check(self) -> PeriodConfig:
+        if not self.min_s < self.max_s:
+            raise ValueError(f"min_s ({self.min_s:g}) must be below max_s ({self.max_s:g})")
+        return self
+
+
+class OscillatorConfig(Section):
+    """``[search.oscillator]``: the oscillator genome (representation 'oscillator')."""
+
+    harmonics: int = Field(2, ge=1, le=4)
+    """Harmonics K per joint: offset plus K (amplitude, phase) pairs."""
+    symmetric: bool = True
+    """Left leg = the right leg mirrored half a cycle later (halves the genome); False:
+    every joint its own Fourier series."""
+    max_offset_ticks: Ticks = 200.0
+    """Largest offset of a joint from the ready pose, ticks (200: 59 degrees)."""
+    max_amplitude_ticks: Ticks = 120.0
+    """Largest amplitude of one harmonic, ticks (120: 35 degrees)."""
+
+
 class SearchConfig(Section):
     """``[search]``: the strategy, its genome representation and the GA's operators."""
 
@@ -151,7 +183,8 @@ class SearchConfig(Section):
     'cmaes', CMA-ES (pycma) from the start gait, its population population_size."""
     representation: Literal[tuple(REPRESENTATIONS)] = "matrix"  # type: ignore[valid-type]
     """Genome representation (a key of evolve.REPRESENTATIONS): 'matrix', motors x
-    timestamps in AX-12 ticks (thesis eq. 3.3)."""
+    timestamps in AX-12 ticks (thesis eq. 3.3); 'oscillator', per joint an offset and
+    harmonics about the ready pose, left/right mirrored (``[search.oscillator]``)."""
     population_size: int = Field(100, ge=2, le=MAX_POPULATION_SIZE)
     """Individuals per generation (thesis: 100)."""
     num_elites: int = Field(10, ge=0)
@@ -180,14 +213,11 @@ class SearchConfig(Section):
     """Columns of the genome matrix (motors x timestamps)."""
     init: InitConfig = InitConfig()
     cmaes: CMAESConfig = CMAESConfig()
+    period: PeriodConfig = PeriodConfig()
+    oscillator: OscillatorConfig = OscillatorConfig()
 
     @model_validator(mode="after")
     def _check(self) -> SearchConfig:
-        if self.strategy == "cmaes" and self.init.source == "random":
-            raise ValueError(
-                "init.source 'random' has no start gait for strategy 'cmaes' (its mean); "
-                "use 'gait' or 'population'"
-            )
         ga = self.strategy == "thesis_ga"  # the GA's operators decide nothing for CMA-ES
         if ga and self.num_elites >= self.population_size:
             raise ValueError(
@@ -359,7 +389,9 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     A ``[simulation]`` without ``model`` (before robot files) gets it empty: the plain
     robot, which is what such runs simulated, and without ``duration_s`` plays its
     cycles. A thesis-GA ``[search]`` without ``cmaes``
-    (before CMA-ES) gets its defaults, which that strategy never reads.
+    (before CMA-ES) gets its defaults, which that strategy never reads; one without
+    ``period`` (before the period gene) a fixed period and the oscillator defaults,
+    which a matrix run never reads.
     The run's digest stays that of the file as written (``rundir.config_sha256`` of the
     raw mapping).
     """
@@ -376,7 +408,15 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     search = out.get("search")
     if isinstance(search, Mapping) and "cmaes" not in search and search.get("strategy") != "cmaes":
         # Runs before CMA-ES: [search.cmaes] decides nothing for the thesis GA.
-        out["search"] = {**search, "cmaes": CMAESConfig().model_dump(mode="json")}
+        out["search"] = search = {**search, "cmaes": CMAESConfig().model_dump(mode="json")}
+    if isinstance(search, Mapping) and "period" not in search:
+        # Runs before the period gene played their start gait's period; they were all
+        # matrix runs, which never read [search.oscillator].
+        out["search"] = {
+            **search,
+            "period": PeriodConfig().model_dump(mode="json"),
+            "oscillator": OscillatorConfig().model_dump(mode="json"),
+        }
     ranges = out.get("randomise")
     if isinstance(ranges, Mapping):
         out["randomise"] = {**{k: list(v) for k, v in ADDED_RANGES.items()}, **ranges}

@@ -58,9 +58,9 @@ def initial_population(
     """
     p = cfg.population_size
     if cfg.init.source == "random":
-        lo = base.min(axis=1, keepdims=True) - 30.0
-        hi = base.max(axis=1, keepdims=True) + 30.0
-        pop = ops.random_population(rng, p, 0.0, 1.0, base.shape) * (hi - lo) + lo
+        low = base.min(axis=1, keepdims=True) - 30.0
+        high = base.max(axis=1, keepdims=True) + 30.0
+        pop = ops.random_population(rng, p, 0.0, 1.0, base.shape) * (high - low) + low
     else:
         pop = ops.mutated_copies(
             rng,

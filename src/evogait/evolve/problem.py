@@ -23,6 +23,7 @@ import numpy as np
 
 from evogait import units
 from evogait.evaluate import EvalSpec
+from evogait.evolve.timebase import TimeBase, servo_speed_rad_s
 from evogait.gait import Gait, GaitFileError, MatrixGait, load_gait, original_gait
 from evogait.robot import get_robot
 
@@ -41,22 +42,26 @@ def genome_of(gait: Gait, num_timestamps: int) -> np.ndarray:
     return units.rad_to_ticks(rad, ids, robot=robot).T.copy()
 
 
+def hold_in_ticks(template: Gait) -> dict[int, float]:
+    """The template's held servos and values, in ticks."""
+    ids, robot = np.array(sorted(template.hold)), template.spec
+    if not ids.size:
+        return {}
+    vals = np.array([template.hold[i] for i in ids])
+    rad = units.to_rad(vals, template.units, ids, robot=robot)
+    ticks = units.from_rad(rad, "ax12", ids, robot=robot)
+    return dict(zip(ids.tolist(), ticks.tolist(), strict=True))
+
+
 def gait_of(genome: np.ndarray, template: Gait) -> MatrixGait:
     """Matrix gait in ticks with the template's robot, motors, hold pose (in ticks),
     period and compliance slopes."""
-    ids, robot = np.array(sorted(template.hold)), template.spec
-    hold = {}
-    if ids.size:
-        vals = np.array([template.hold[i] for i in ids])
-        rad = units.to_rad(vals, template.units, ids, robot=robot)
-        ticks = units.from_rad(rad, "ax12", ids, robot=robot)
-        hold = dict(zip(ids.tolist(), ticks.tolist(), strict=True))
     return MatrixGait(
         table=np.clip(genome, TICK_LO, TICK_HI),
         motor_ids=template.motor_ids,
         units="ax12",
         period_s=template.period_s,
-        hold=hold,
+        hold=hold_in_ticks(template),
         robot=template.robot,
         compliance=template.compliance,
     )
@@ -89,22 +94,33 @@ def start_gait(cfg: RunConfig) -> Gait:
 
 @dataclass(frozen=True)
 class TickMatrixDecoder:
-    """Picklable ``decode_fn``: genome (M, T) in ticks -> the template's matrix gait."""
+    """Picklable ``decode_fn``: genome (M, T) in ticks -> the template's matrix gait;
+    with a time base, genome (M + 1, T) whose last row's mean is the period gene."""
 
     template: Gait
+    timebase: TimeBase | None = None
 
     def __call__(self, genome: np.ndarray) -> MatrixGait:
-        return gait_of(genome, self.template)
+        if self.timebase is None:
+            return gait_of(genome, self.template)
+        gait = gait_of(genome[:-1], self.template)
+        return self.timebase.played(gait, self.timebase.period_of(float(genome[-1].mean())))
 
 
 @dataclass(frozen=True)
 class TickMatrix:
-    """The thesis' representation (eq. 3.3): an (M, T) matrix of AX-12 ticks."""
+    """The thesis' representation (eq. 3.3): an (M, T) matrix of AX-12 ticks.
+
+    With a time base (``[search.period] evolve``) the genome gains a row: the period gene
+    repeated T times, whose mean is decoded (the thesis' operators then act on it as on
+    any row: crossover mixes tempos, mutation nudges them)."""
 
     template: Gait
     """Gait whose motors, hold pose and period every genome uses."""
     num_timestamps: int = 40
     """Genome columns T."""
+    timebase: TimeBase | None = None
+    """The period gene's range; None: the template's period (the thesis)."""
 
     name = "matrix"
     lo, hi = TICK_LO, TICK_HI
@@ -112,21 +128,65 @@ class TickMatrix:
 
     @property
     def genome_shape(self) -> tuple[int, int]:
-        return (len(self.template.motor_ids), self.num_timestamps)
+        extra = 0 if self.timebase is None else 1
+        return (len(self.template.motor_ids) + extra, self.num_timestamps)
 
     def encode(self, gait: Gait) -> np.ndarray:
         """Genome of a gait (sampled at ``num_timestamps``)."""
-        return genome_of(gait, self.num_timestamps)
+        genome = genome_of(gait, self.num_timestamps)
+        if self.timebase is None:
+            return genome
+        row = np.full((1, self.num_timestamps), self.timebase.gene_of(gait.period_s))
+        return np.vstack([genome, row])
 
     @property
     def decode(self) -> TickMatrixDecoder:
         """The picklable genome -> gait function."""
-        return TickMatrixDecoder(self.template)
+        return TickMatrixDecoder(self.template, self.timebase)
+
+
+def run_timebase(cfg: RunConfig) -> TimeBase | None:
+    """The run's period gene (``[search.period]``), bounded by its servo's top speed; None
+    when the period does not evolve."""
+    period = cfg.search.period
+    if not period.evolve:
+        return None
+    from evogait.sim.scenario import Scenario
+
+    sim = cfg.simulation
+    scenario = Scenario.for_robot(
+        cfg.stages[0].mass_kg,
+        robot=sim.robot,
+        moving_speed=sim.moving_speed,
+        servo=sim.servo,
+        model=sim.model.overrides,
+    )
+    return TimeBase(period.min_s, period.max_s, servo_speed_rad_s(scenario.robot.servo))
+
+
+def make_run_problem(cfg: RunConfig, template: Gait):
+    """The problem of a run: ``search.representation`` over its start gait, with its time
+    base and representation settings."""
+    from evogait.evolve import make_problem
+
+    search = cfg.search
+    options = {"timebase": run_timebase(cfg)}
+    if search.representation == "matrix":
+        options["num_timestamps"] = search.num_timestamps
+    elif search.representation == "oscillator":
+        osc = search.oscillator
+        options.update(
+            harmonics=osc.harmonics,
+            symmetric=osc.symmetric,
+            max_offset=osc.max_offset_ticks,
+            max_amplitude=osc.max_amplitude_ticks,
+        )
+    return make_problem(search.representation, template, **options)
 
 
 def run_eval_spec(
     cfg: RunConfig,
-    problem: TickMatrix | None = None,
+    problem=None,
     variant_key: tuple[int, int, int] | None = None,
 ) -> EvalSpec:
     """The evaluation task of a run: its robot and scenario (``simulation``), weights,

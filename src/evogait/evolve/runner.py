@@ -28,10 +28,10 @@ import numpy as np
 
 from evogait.atomic import atomic_write_json
 from evogait.evaluate import make_evaluator
-from evogait.evolve import make_problem, make_strategy
+from evogait.evolve import make_strategy
 from evogait.evolve.checkpoint import CheckpointError, latest_intact, save_checkpoint
 from evogait.evolve.config import ConfigError, RunConfig, with_overrides
-from evogait.evolve.problem import run_eval_spec, start_gait
+from evogait.evolve.problem import make_run_problem, run_eval_spec, start_gait
 from evogait.evolve.rundir import (
     EXECUTION_KEYS,
     RunDirError,
@@ -54,11 +54,16 @@ WarnFn = Callable[[str], None]
 def create_run(cfg: RunConfig, run_dir: Path, *, allow_pickle: bool = False) -> Path:
     """Make a new run directory (``rundir.make_run_dir``) once its inputs are checked."""
     template = _template(cfg)  # fail before writing anything if the start gait is bad
-    seconds = cfg.simulation.num_cycles * template.period_s
-    if seconds > MAX_SIMULATED_S:  # one evaluation would run for hours
+    sim, period = cfg.simulation, cfg.search.period
+    # A timed run plays duration_s (bounded by its own type); a run of cycles plays them
+    # at the longest period its genomes can have.
+    longest = max(template.period_s, period.max_s) if period.evolve else template.period_s
+    seconds = sim.num_cycles * longest
+    if sim.duration_s is None and seconds > MAX_SIMULATED_S:  # hours per evaluation
+        what = "periods up to" if period.evolve else "the start gait's"
         raise ConfigError(
-            f"simulation.num_cycles: {cfg.simulation.num_cycles} cycles of the "
-            f"{template.period_s:.6g} s start gait are {seconds:.6g} s of simulation per "
+            f"simulation.num_cycles: {sim.num_cycles} cycles at {what} "
+            f"{longest:.6g} s are {seconds:.6g} s of simulation per "
             f"evaluation; at most {MAX_SIMULATED_S:g} s"
         )
     if cfg.search.init.source == "population":
@@ -113,7 +118,7 @@ def _check_state(state: dict, cfg: RunConfig, template: Gait, source: str) -> No
     """A checkpoint's state has the shape and progress its config implies."""
     s, g = state["stage"], state["generation"]
     gens = [st.generations for st in cfg.stages]
-    shape = (cfg.search.population_size, len(template.motor_ids), cfg.search.num_timestamps)
+    shape = (cfg.search.population_size, *make_run_problem(cfg, template).genome_shape)
     problem = None
     if s >= len(gens) or g >= gens[s]:
         problem = f"stage {s + 1} generation {g} is beyond the config's stages"
@@ -253,7 +258,7 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
     started = time.monotonic()
     gens_this_session = 0
     search = cfg.search
-    problem = make_problem(search.representation, template, search.num_timestamps)
+    problem = make_run_problem(cfg, template)
     strategy = make_strategy(search.strategy, search)
     spec = run_eval_spec(cfg, problem)
     ga_state = None if state is None else strategy.state_class.from_dict(state)

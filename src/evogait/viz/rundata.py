@@ -197,8 +197,8 @@ def _current_best(
     allow_pickle: bool = False,
 ) -> GaitEntry | None:
     """Best individual of the newest intact checkpoint, if its stage is unfinished."""
-    from evogait.evolve import make_problem
     from evogait.evolve.checkpoint import CheckpointError, latest_intact
+    from evogait.evolve.problem import make_run_problem
 
     try:
         found = latest_intact(
@@ -222,7 +222,7 @@ def _current_best(
     i = int(np.argmax(np.where(np.isfinite(fit), fit, -np.inf)))
     mass = cfg.stages[stage].mass_kg
     gen = int(state["generation"])
-    problem = make_problem(cfg.search.representation, template, cfg.search.num_timestamps)
+    problem = make_run_problem(cfg, template)
     return GaitEntry(
         f"stage {stage + 1} best so far (gen {gen}), {mass:.2f} kg",
         "evolved",
