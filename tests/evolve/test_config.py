@@ -251,6 +251,7 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
             **SECTIONED["search"],
             **{k: C.ADDED_FIELDS[k] for k in ("strategy", "representation")},
             "cmaes": C.CMAESConfig().model_dump(mode="json"),  # before CMA-ES
+            "nsga2": C.NSGA2Config().model_dump(mode="json"),  # before NSGA-II
         },
         "simulation": {
             **SECTIONED["simulation"],

@@ -2,7 +2,8 @@
 
 The one click group ``cli`` holds the commands of ``run`` (model, simulate, evolve,
 resume), ``robust`` (robustness), ``results`` (report, compare, video, plot, view),
-``hardware`` (export, import, play, record, pose) and ``identify`` (identify). Errors
+``hardware`` (export, import, play, record, pose), ``identify`` (identify) and
+``front`` (front). Errors
 map to exit statuses here only: bad input (any ``EvogaitError``, a failed write, a bad
 option) gives one line ``evogait: error: ...`` on stderr and status 2, Ctrl-C status
 130; never a traceback.
@@ -16,7 +17,7 @@ import sys
 
 import click
 
-from evogait.cli import hardware, identify, results, robust, run
+from evogait.cli import front, hardware, identify, results, robust, run
 from evogait.errors import EvogaitError
 
 
@@ -64,6 +65,7 @@ for _command in (
     *results.COMMANDS,
     *hardware.COMMANDS,
     *identify.COMMANDS,
+    *front.COMMANDS,
 ):
     cli.add_command(_command)
 

@@ -36,6 +36,7 @@ from pydantic import AfterValidator, BaseModel, Field, ValidationError, model_va
 from evogait.errors import InputError
 from evogait.evaluate.config import MAX_WORKERS, EvaluationConfig  # noqa: F401 (re-exported)
 from evogait.evolve import REPRESENTATIONS, STRATEGIES
+from evogait.evolve.objectives import OBJECTIVES, ROBUST_ONLY
 from evogait.evolve.operators import CROSSOVERS, MUTATIONS, SELECTIONS
 from evogait.fitness import MAX_WEIGHT, FitnessConfig  # noqa: F401 (re-exported)
 from evogait.gait.base import MAX_PERIOD_S, MIN_PERIOD_S, short_repr
@@ -143,12 +144,39 @@ class CMAESConfig(Section):
     at 0.05, 51 ticks, every sampled gait of the tiny test run fell)."""
 
 
+class NSGA2Config(Section):
+    """``[search.nsga2]``: NSGA-II (strategy 'nsga2'); ignored by the other strategies."""
+
+    # Not strict: a list (JSON, TOML) is the normal form of the tuple.
+    objectives: tuple[Literal[tuple(OBJECTIVES)], ...] = Field(  # type: ignore[valid-type]
+        ("dx", "heading", "fall"), min_length=2, max_length=len(OBJECTIVES), strict=False
+    )
+    """Objectives traded off (keys of evolve.objectives.OBJECTIVES, each with a fixed
+    direction): e.g. 'dx', 'speed', 'straightness', 'heading', 'energy', 'abs', 'fall',
+    'survival' (robust runs only), 'fitness'."""
+    variation: Literal["thesis", "sbx"] = "thesis"
+    """'thesis': the [search] crossover and mutation (thesis 4.4-4.5); 'sbx': pymoo's
+    simulated binary crossover and polynomial mutation at [search] mutation_rate."""
+    sbx_eta: float = Field(15.0, gt=0, le=100)
+    """Distribution index of SBX (variation 'sbx'): larger, children nearer their parents."""
+    pm_eta: float = Field(20.0, gt=0, le=100)
+    """Distribution index of polynomial mutation (variation 'sbx')."""
+
+    @model_validator(mode="after")
+    def _check(self) -> NSGA2Config:
+        twice = sorted({o for o in self.objectives if self.objectives.count(o) > 1})
+        if twice:
+            raise ValueError(f"objectives: {', '.join(twice)} given more than once")
+        return self
+
+
 class SearchConfig(Section):
     """``[search]``: the strategy, its genome representation and the GA's operators."""
 
     strategy: Literal[tuple(STRATEGIES)] = "thesis_ga"  # type: ignore[valid-type]
     """Search strategy (a key of evolve.STRATEGIES): 'thesis_ga', the thesis' GA;
-    'cmaes', CMA-ES (pycma) from the start gait, its population population_size."""
+    'cmaes', CMA-ES (pycma) from the start gait, its population population_size;
+    'nsga2', NSGA-II over the objectives of [search.nsga2]."""
     representation: Literal[tuple(REPRESENTATIONS)] = "matrix"  # type: ignore[valid-type]
     """Genome representation (a key of evolve.REPRESENTATIONS): 'matrix', motors x
     timestamps in AX-12 ticks (thesis eq. 3.3)."""
@@ -180,6 +208,7 @@ class SearchConfig(Section):
     """Columns of the genome matrix (motors x timestamps)."""
     init: InitConfig = InitConfig()
     cmaes: CMAESConfig = CMAESConfig()
+    nsga2: NSGA2Config = NSGA2Config()
 
     @model_validator(mode="after")
     def _check(self) -> SearchConfig:
@@ -238,6 +267,12 @@ class RunConfig(Section):
 
     @model_validator(mode="after")
     def _check(self) -> RunConfig:
+        robust_only = [o for o in self.search.nsga2.objectives if o in ROBUST_ONLY]
+        if self.search.strategy == "nsga2" and robust_only and not self.robust.trials:
+            raise ValueError(
+                f"search.nsga2.objectives: {robust_only[0]!r} needs robust evaluation "
+                "(robust.trials > 0)"
+            )
         if self.robust.trials:
             # Every variant of every stage must be a robot that can exist.
             lo, hi = self.randomise.mass_scale
@@ -359,7 +394,8 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     A ``[simulation]`` without ``model`` (before robot files) gets it empty: the plain
     robot, which is what such runs simulated, and without ``duration_s`` plays its
     cycles. A thesis-GA ``[search]`` without ``cmaes``
-    (before CMA-ES) gets its defaults, which that strategy never reads.
+    (before CMA-ES) gets its defaults, which that strategy never reads; likewise any
+    other strategy's ``[search]`` without ``nsga2`` (before NSGA-II).
     The run's digest stays that of the file as written (``rundir.config_sha256`` of the
     raw mapping).
     """
@@ -376,7 +412,10 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     search = out.get("search")
     if isinstance(search, Mapping) and "cmaes" not in search and search.get("strategy") != "cmaes":
         # Runs before CMA-ES: [search.cmaes] decides nothing for the thesis GA.
-        out["search"] = {**search, "cmaes": CMAESConfig().model_dump(mode="json")}
+        out["search"] = search = {**search, "cmaes": CMAESConfig().model_dump(mode="json")}
+    if isinstance(search, Mapping) and "nsga2" not in search and search.get("strategy") != "nsga2":
+        # Runs before NSGA-II: [search.nsga2] decides nothing for the other strategies.
+        out["search"] = {**search, "nsga2": NSGA2Config().model_dump(mode="json")}
     ranges = out.get("randomise")
     if isinstance(ranges, Mapping):
         out["randomise"] = {**{k: list(v) for k, v in ADDED_RANGES.items()}, **ranges}

@@ -1,4 +1,4 @@
-"""GAState: the thesis GA's population, its fitness and its members' metrics, frozen."""
+"""Strategy states, frozen: GAState (the thesis GA), CMAState (CMA-ES), NSGAState (NSGA-II)."""
 
 from __future__ import annotations
 
@@ -90,4 +90,64 @@ class CMAState(GAState):
             mean=np.asarray(extra["mean"], dtype=np.float64),
             seed=int(extra["seed"]),
             history=np.asarray(extra["history"], dtype=np.float64),
+        )
+
+
+@dataclass(frozen=True)
+class NSGAState(GAState):
+    """One generation of NSGA-II (``evolve.nsga2``): a GAState plus each member's
+    objective values, non-dominated rank and crowding distance.
+
+    After ``tell`` it holds the P survivors; between ``ask`` and ``tell`` the P parents
+    followed by their P children (children's rows NaN until told). Everything is data,
+    so a checkpoint restores it exactly (no replay).
+    """
+
+    objectives: np.ndarray | None = None
+    """(N, n_obj) natural objective values (``objectives.values``); NaN: missing/unusable."""
+    rank: np.ndarray | None = None
+    """(N,) non-dominated rank, 0 = the first (Pareto) front; -1 until told."""
+    crowding: np.ndarray | None = None
+    """(N,) crowding distance within its front (inf at a front's extremes); NaN until told."""
+
+    def as_dict(self) -> dict:
+        """GAState's fields plus 'strategy_state': 'objectives', 'rank', 'crowding'."""
+        return {
+            **super().as_dict(),
+            "strategy_state": {
+                "objectives": np.asarray(self.objectives, dtype=np.float64),
+                "rank": np.asarray(self.rank, dtype=np.int64),
+                "crowding": np.asarray(self.crowding, dtype=np.float64),
+            },
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> NSGAState:
+        """The state of a checkpoint written by ``as_dict``.
+
+        Raises ValueError for a checkpoint of another strategy, or arrays whose lengths
+        do not match its population.
+        """
+        base = GAState.from_dict(data)
+        extra = data.get("strategy_state") or {}
+        if set(extra) != {"objectives", "rank", "crowding"}:
+            raise ValueError("not an NSGA-II checkpoint (it lacks the NSGA-II state)")
+        objectives = np.asarray(extra["objectives"], dtype=np.float64)
+        rank = np.asarray(extra["rank"], dtype=np.int64)
+        crowding = np.asarray(extra["crowding"], dtype=np.float64)
+        n = len(base.population)
+        if (
+            objectives.ndim != 2
+            or len(objectives) != n
+            or rank.shape != (n,)
+            or (crowding.shape != (n,))
+        ):
+            raise ValueError(f"NSGA-II state arrays do not match its {n} members")
+        return cls(
+            base.population,
+            base.fitness,
+            base.metrics,
+            objectives=objectives,
+            rank=rank,
+            crowding=crowding,
         )

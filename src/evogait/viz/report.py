@@ -284,6 +284,10 @@ def build_report(
         )
     else:
         page.text("<p>No generation has been logged yet.</p>")
+    if cfg.search.strategy == "nsga2":
+        from evogait.viz.pareto import report_section
+
+        report_section(page, run.run_dir, allow_pickle)
     step(progress_fn, "plot figures", num_figs, num_figs)
 
     robust = None
