@@ -109,6 +109,39 @@ def test_objective_values_directions_and_unusable_members():
     assert obj.values(["survival"], [robust], [0.0])[0, 0] == 0.75
 
 
+def test_falls_as_a_constraint_rank_every_fallen_gait_behind_those_standing():
+    # Member 0 fell at t = 0 with 0 m, 0 deg: unbeatable on heading, so on the front
+    # when falls are only objectives; as a constraint it ranks behind all that stood.
+    names = ["dx", "heading"]
+    metrics = [
+        {**_metrics(0.0, 0.0, fell=True), "time_to_fall_s": 0.0},
+        _metrics(0.2, 5.0),
+        _metrics(0.1, 1.0),
+        _metrics(0.05, 9.0),  # dominated by member 2
+        {**_metrics(0.3, 2.0, fell=True), "time_to_fall_s": 1.5},  # fell later
+        {**_metrics(0.3, 2.0, fell=True), "fall_rate": 0.5, "time_to_fall_s": 0.1},
+        {**_metrics(0.9, 0.0), "unstable": True},
+    ]
+    fit = [0.0, 0.2, 0.1, 0.05, 0.3, 0.3, -np.inf]
+    v = obj.violations(metrics, fit)
+    np.testing.assert_array_equal(
+        v, [[1, -0.0], [0, 0], [0, 0], [0, 0], [1, -1.5], [0.5, -0.1], [np.inf, 0]]
+    )
+    f = obj.minimised(names, obj.values(names, metrics, fit))
+    rank, crowding = rank_and_crowding(f, v)
+    # Standing: fronts 0 and 1; then half the variants fell, a late fall, an early
+    # fall, and the unstable one last.
+    assert rank.tolist() == [4, 0, 0, 1, 3, 2, 5]
+    assert (crowding[[0, 4, 5, 6]] == 0).all()
+    assert survivors(f, 3, v).tolist() == [1, 2, 3]
+    free_rank, _ = rank_and_crowding(f)  # falls as objectives only
+    assert free_rank[0] == 0
+    strategy = _strategy(objectives=names, falls="objective")
+    state = strategy.init(np.stack([BASE] * 7))
+    genomes, state = strategy.ask(np.random.default_rng(0), state)
+    assert strategy.tell(genomes, np.array(fit), metrics, state).rank[0] == 0
+
+
 # -- the strategy ------------------------------------------------------------------------
 
 
@@ -200,6 +233,7 @@ def test_state_from_dict_refuses_other_strategies_states():
         ({"nsga2": {"objectives": ["dx", "beauty"]}}, "nsga2.objectives[1]"),
         ({"nsga2": {"objectives": ["dx", "survival"]}}, "'survival' needs robust evaluation"),
         ({"nsga2": {"variation": "de"}}, "nsga2.variation"),
+        ({"nsga2": {"falls": "ignore"}}, "nsga2.falls"),
         ({"nsga2": {"sbx_eta": 0}}, "nsga2.sbx_eta"),
     ],
 )
@@ -211,7 +245,8 @@ def test_bad_nsga2_configs_are_one_line(change, key):
 
 def test_defaults_survival_with_robust_trials_and_old_configs_migrate():
     cfg = cfg_with()
-    assert cfg.search.nsga2.objectives == ("dx", "heading", "fall")
+    assert cfg.search.nsga2.objectives == ("dx", "heading", "energy")
+    assert cfg.search.nsga2.falls == "constraint"
     assert cfg.search.nsga2.variation == "thesis"
     robust = cfg_with(nsga2={"objectives": ["dx", "survival"]}, robust={"trials": 2})
     assert robust.search.nsga2.objectives == ("dx", "survival")
@@ -249,7 +284,7 @@ def test_a_tiny_nsga2_run_checkpoints_data_and_its_best_is_the_fittest(tmp_path)
     for m in front["members"]:  # the objectives are the metrics' own numbers
         met = m["metrics"]
         assert m["objectives"] == {"dx": met["dx_m"], "heading": abs(met["heading_change_deg"]),
-                                   "fall": met["fall_penalty_m"]}  # fmt: skip
+                                   "energy": met["energy_j"]}  # fmt: skip
 
 
 def test_interrupted_and_resumed_equals_uninterrupted_on_every_backend(tmp_path):

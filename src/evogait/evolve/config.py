@@ -149,11 +149,14 @@ class NSGA2Config(Section):
 
     # Not strict: a list (JSON, TOML) is the normal form of the tuple.
     objectives: tuple[Literal[tuple(OBJECTIVES)], ...] = Field(  # type: ignore[valid-type]
-        ("dx", "heading", "fall"), min_length=2, max_length=len(OBJECTIVES), strict=False
+        ("dx", "heading", "energy"), min_length=2, max_length=len(OBJECTIVES), strict=False
     )
     """Objectives traded off (keys of evolve.objectives.OBJECTIVES, each with a fixed
     direction): e.g. 'dx', 'speed', 'straightness', 'heading', 'energy', 'abs', 'fall',
     'survival' (robust runs only), 'fitness'."""
+    falls: Literal["constraint", "objective"] = "constraint"
+    """'constraint': a gait that fell ranks behind all that did not (by fall share, then
+    fall time); 'objective': falls count only through objectives such as 'fall'."""
     variation: Literal["thesis", "sbx"] = "thesis"
     """'thesis': the [search] crossover and mutation (thesis 4.4-4.5); 'sbx': pymoo's
     simulated binary crossover and polynomial mutation at [search] mutation_rate."""

@@ -6,7 +6,11 @@ the front that does not fit whole (largest first). Parents are picked by binary
 tournaments on (rank, crowding): the lower rank wins, then the larger crowding, then
 the one drawn first. The objectives are ``[search.nsga2] objectives``
 (``evolve.objectives``: each has a fixed direction; a non-finite or unstable
-individual is worst in all of them).
+individual is worst in all of them). Falls are a constraint by default
+(``[search.nsga2] falls = "constraint"``, Deb's constrained domination): a gait that
+fell ranks behind every gait that did not, by its fall share then how late it fell.
+Without it, an objective measured up to the fall (heading, energy, ABS) rewards falling
+at once: a gait that falls at t = 0 has 0 J and no heading change, and sits on the front.
 
 pymoo does the sorting: ``NonDominatedSorting`` (moocore's Pareto ranks) and its
 crowding distance ('cd'); neither draws random numbers. Its ``RankAndCrowding``
@@ -56,11 +60,19 @@ FRONT_FORMAT = "evogait-front"
 FRONT_VERSION = 1
 
 
-def rank_and_crowding(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def rank_and_crowding(
+    f: np.ndarray, violation: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Non-dominated rank and crowding distance of each row of ``f`` (all minimised).
+
+    With ``violation``, constrained domination (Deb et al. 2002, sec. VI): members
+    without a violation are ranked among themselves as usual; every member with one
+    ranks behind all of them, by its violation alone (rows compared in order, equal
+    rows share a rank), with crowding 0.
 
     Args:
       f: (N, n_obj) finite objective values, smaller is better in every column.
+      violation: optional (N, k) rows, all 0 for a feasible member, smaller better.
 
     Returns:
       (rank (N,) int64, 0 = the first front; crowding (N,) float64 within its front,
@@ -72,17 +84,24 @@ def rank_and_crowding(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     F = np.asarray(f, dtype=np.float64)  # pymoo's name for objective values
     rank = np.zeros(len(F), dtype=np.int64)
     crowding = np.zeros(len(F))
-    if len(F) == 0:
-        return rank, crowding
-    fronts = NonDominatedSorting().do(F)
+    v = np.zeros((len(F), 1)) if violation is None else np.asarray(violation, dtype=np.float64)
+    feasible = np.flatnonzero((v == 0).all(axis=1))
+    infeasible = np.flatnonzero(~(v == 0).all(axis=1))
     cd = get_crowding_function("cd")
-    for k, front in enumerate(fronts):
-        rank[front] = k
-        crowding[front] = cd.do(F[front])
+    num_fronts = 0
+    if feasible.size:
+        for k, front in enumerate(NonDominatedSorting().do(F[feasible])):
+            rank[feasible[front]] = k
+            crowding[feasible[front]] = cd.do(F[feasible[front]])
+            num_fronts = k + 1
+    if infeasible.size:
+        rows = v[infeasible]
+        _, dense = np.unique(rows, axis=0, return_inverse=True)  # lexicographic order
+        rank[infeasible] = num_fronts + dense.ravel()
     return rank, crowding
 
 
-def survivors(f: np.ndarray, n: int) -> np.ndarray:
+def survivors(f: np.ndarray, n: int, violation: np.ndarray | None = None) -> np.ndarray:
     """Indices of the ``n`` rows of ``f`` NSGA-II keeps, in increasing order.
 
     Whole fronts in rank order while they fit; of the front that does not, the members
@@ -91,8 +110,9 @@ def survivors(f: np.ndarray, n: int) -> np.ndarray:
     Args:
       f: (N, n_obj) finite values, all minimised.
       n: how many to keep (all N if n >= N).
+      violation: optional constraint violations (``rank_and_crowding``).
     """
-    rank, crowding = rank_and_crowding(f)
+    rank, crowding = rank_and_crowding(f, violation)
     # lexsort: last key first; -crowding so larger is earlier; index breaks ties.
     order = np.lexsort((np.arange(len(f)), -crowding, rank))
     return np.sort(order[:n])
@@ -244,7 +264,8 @@ class NSGA2:
         state: NSGAState,
     ) -> NSGAState:
         """The P survivors once the asked members' results are in, with their objective
-        values, and rank and crowding recomputed among the survivors."""
+        values, and rank and crowding recomputed among the survivors (falls as a
+        constraint unless ``falls`` is 'objective')."""
         pending = state.pending
         if len(genomes) != len(pending) or len(fitness) != len(pending):
             raise ValueError(f"told {len(fitness)} results for {len(pending)} asked genomes")
@@ -254,8 +275,10 @@ class NSGA2:
         for i, m in zip(pending, metrics, strict=True):
             told[i] = m
         natural = obj.values(self.names, told, fit)
-        keep = survivors(obj.minimised(self.names, natural), self.cfg.population_size)
-        rank, crowding = rank_and_crowding(obj.minimised(self.names, natural[keep]))
+        minimised = obj.minimised(self.names, natural)
+        v = obj.violations(told, fit) if self.cfg.nsga2.falls == "constraint" else None
+        keep = survivors(minimised, self.cfg.population_size, v)
+        rank, crowding = rank_and_crowding(minimised[keep], None if v is None else v[keep])
         return NSGAState(
             state.population[keep],
             fit[keep],

@@ -159,6 +159,31 @@ def minimised(names: Sequence[str], natural: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(f), np.clip(f, -WORST, WORST), WORST)
 
 
+def violations(metrics: Sequence[dict | None], fitness: Sequence[float]) -> np.ndarray:
+    """How badly each individual fell, for falls as a constraint (Deb's constrained
+    domination): 0 for one that did not fall.
+
+    Args:
+      metrics: each individual's metrics (None: not evaluated).
+      fitness: each individual's scalar fitness.
+
+    Returns:
+      (N, 2) float64 rows (fall share, -time to fall in s), compared in that order,
+      smaller is better: the fall share is 'fall_rate' of a robust individual (the
+      share of its variants it fell on), else 1 when it fell; a later fall is a
+      smaller violation. An unusable individual (``values``) is (inf, 0); one that did
+      not fall is (0, 0).
+    """
+    out = np.zeros((len(metrics), 2))
+    for i, (m, f) in enumerate(zip(metrics, fitness, strict=True)):
+        if not _usable(m, f):
+            out[i] = (np.inf, 0.0)
+        elif m.get("fell"):
+            share = _get(m, "fall_rate")
+            out[i] = (1.0 if share is None else share, -(_get(m, "time_to_fall_s") or 0.0))
+    return out
+
+
 def describe(names: Sequence[str]) -> list[dict[str, Any]]:
     """JSON descriptions of objectives: name, direction, label and what it is."""
     return [
@@ -172,4 +197,13 @@ def describe(names: Sequence[str]) -> list[dict[str, Any]]:
     ]
 
 
-__all__ = ["OBJECTIVES", "ROBUST_ONLY", "WORST", "Objective", "describe", "minimised", "values"]
+__all__ = [
+    "OBJECTIVES",
+    "ROBUST_ONLY",
+    "WORST",
+    "Objective",
+    "describe",
+    "minimised",
+    "values",
+    "violations",
+]

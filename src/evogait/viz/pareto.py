@@ -21,6 +21,26 @@ MAX_PAIRED = 3
 """Up to this many objectives every pair gets a panel; beyond it only the first two."""
 
 
+FRONT_COLOURS = tuple(f"C{k}" for k in range(10) if k != 7)
+"""Matplotlib's cycle without its grey (C7), which is the last generation's colour."""
+
+
+def _coincident(points: np.ndarray) -> dict[tuple[float, float], list[int]]:
+    """Finite points -> the 1-based member numbers drawn there (one label per place)."""
+    out: dict[tuple[float, float], list[int]] = {}
+    for k, (x, y) in enumerate(points, start=1):
+        if np.isfinite(x) and np.isfinite(y):
+            out.setdefault((float(x), float(y)), []).append(k)
+    return out
+
+
+def _numbers(numbers: list[int]) -> str:
+    """[3] -> '3'; [10, 11, 12] -> '10-12'; [2, 5] -> '2,5'."""
+    if len(numbers) > 2 and numbers == list(range(numbers[0], numbers[-1] + 1)):
+        return f"{numbers[0]}-{numbers[-1]}"
+    return ",".join(map(str, numbers))
+
+
 def axis_label(objective: Mapping[str, Any], axis: str) -> str:
     """An objective's axis label with its unit and which way is better.
 
@@ -59,7 +79,8 @@ def plot_front(front: Mapping[str, Any], run_name: str = "RUN") -> Figure:
           for o in objectives] for m in members],
         dtype=float,
     ).reshape(-1, n)  # fmt: skip
-    colours = [f"C{k % 10}" for k in range(len(members))]
+    fell = np.array([bool((m["metrics"] or {}).get("fell")) for m in members], dtype=bool)
+    colours = [FRONT_COLOURS[k % len(FRONT_COLOURS)] for k in range(len(members))]
     with _style():
         fig = Figure(figsize=(4.6 * len(pairs) + 0.6, 4.9), layout="constrained")
         axes = np.atleast_1d(fig.subplots(1, len(pairs), squeeze=False)[0])
@@ -67,10 +88,11 @@ def plot_front(front: Mapping[str, Any], run_name: str = "RUN") -> Figure:
             ax.scatter(pop[:, i], pop[:, j], s=28, color="0.75", label="last generation", zorder=2)
             ax.scatter(fm[:, i], fm[:, j], s=48, c=colours, edgecolors="black", linewidths=0.6,
                        label="first front", zorder=3)  # fmt: skip
-            for k, (x, y) in enumerate(fm[:, [i, j]], start=1):
-                if np.isfinite(x) and np.isfinite(y):
-                    ax.annotate(str(k), (x, y), xytext=(5, 4), textcoords="offset points",
-                                fontsize=9, zorder=4)  # fmt: skip
+            ax.scatter(fm[fell, i], fm[fell, j], s=22, marker="x", color="black", linewidths=1.0,
+                       label="fell", zorder=4)  # fmt: skip
+            for (x, y), numbers in _coincident(fm[:, [i, j]]).items():
+                ax.annotate(_numbers(numbers), (x, y), xytext=(5, 4), textcoords="offset points",
+                            fontsize=9, zorder=5)  # fmt: skip
             ax.set_xlabel(axis_label(objectives[i], "x"))
             ax.set_ylabel(axis_label(objectives[j], "y"))
         axes[0].legend(loc="best", fontsize=8)
@@ -81,7 +103,7 @@ def plot_front(front: Mapping[str, Any], run_name: str = "RUN") -> Figure:
         )
         # A figure-level x label: constrained layout keeps room for it (unlike fig.text).
         fig.supxlabel(
-            "Numbers are front members. Export member K as a gait file: "
+            "Numbers are front members (x: it fell). Export member K as a gait file: "
             f"evogait front {run_name} --export K --out member_K.json",
             fontsize=9,
         )
