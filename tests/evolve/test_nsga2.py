@@ -256,6 +256,14 @@ def test_defaults_survival_with_robust_trials_and_old_configs_migrate():
     assert migrate_config(old)["search"]["nsga2"] == cfg.search.nsga2.model_dump(mode="json")
 
 
+def _problem():
+    from evogait.evolve import make_problem
+    from evogait.evolve.problem import start_gait
+
+    cfg = cfg_with()
+    return make_problem("matrix", start_gait(cfg), cfg.search.num_timestamps)
+
+
 # -- real runs ---------------------------------------------------------------------------
 
 
@@ -278,6 +286,12 @@ def test_a_tiny_nsga2_run_checkpoints_data_and_its_best_is_the_fittest(tmp_path)
     i = int(np.argmax(state["fitness"]))
     assert best["meta"]["metrics"] == state["metrics"][i]
     front = load_front(run)
+    hook = NSGA2(cfg_with().search).front_document(
+        cfg_with(), _problem(), NSGAState.from_dict(state), 0, 2
+    )
+    assert json.loads(json.dumps(hook)) == {
+        k: v for k, v in front.items() if k not in ("checkpoint", "population")
+    }
     assert front["members"] and all(m["gait"]["format"] for m in front["members"])
     ranks = state["strategy_state"]["rank"]
     assert sorted(m["index"] for m in front["members"]) == np.flatnonzero(ranks == 0).tolist()

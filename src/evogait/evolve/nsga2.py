@@ -302,6 +302,12 @@ class NSGA2:
         key = obj.minimised(self.names, state.objectives[first])[:, 0]
         return first[np.argsort(key, kind="stable")]
 
+    def front_document(
+        self, cfg: Any, problem: Any, state: NSGAState, stage: int, generation: int
+    ) -> dict[str, Any]:
+        """``front_document`` of ``state``: the hook a runner calls at a stage's end."""
+        return front_document(cfg, problem, state, stage, generation)
+
 
 def front_document(
     cfg: Any, problem: Any, state: NSGAState, stage: int, generation: int
