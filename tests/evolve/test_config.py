@@ -253,6 +253,7 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
             "cmaes": C.CMAESConfig().model_dump(mode="json"),  # before CMA-ES
             "period": C.PeriodConfig().model_dump(mode="json"),  # before the period gene
             "oscillator": C.OscillatorConfig().model_dump(mode="json"),
+            "nsga2": C.NSGA2Config().model_dump(mode="json"),  # before NSGA-II
         },
         "simulation": {
             **SECTIONED["simulation"],

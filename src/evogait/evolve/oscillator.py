@@ -199,7 +199,11 @@ class Oscillator:
                 flip = np.concatenate([[1.0], (-1.0) ** k, (-1.0) ** k])
                 c = 0.5 * (c + sign * flip * coef[:, mirror])
             offset, a, b = c[0], c[1 : 1 + self.harmonics], c[1 + self.harmonics :]
-            amp, phase = np.hypot(a, b), np.mod(np.arctan2(a, b), 2.0 * np.pi)
+            amp = np.hypot(a, b)
+            # A harmonic of (numerically) no amplitude has no phase: 0, not rounding noise.
+            still = amp < 1e-9 * max(self.max_amplitude, 1.0)
+            phase = np.where(still, 0.0, np.mod(np.arctan2(a, b), 2.0 * np.pi))
+            amp = np.where(still, 0.0, amp)
             group = [0.5 * (offset / self.max_offset + 1.0)]
             for A, phi in zip(amp, phase, strict=True):
                 group += [A / self.max_amplitude, phi / (2.0 * np.pi)]

@@ -293,6 +293,9 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
             log.append([row])
             if last_of_stage:
                 _write_bests(run_dir, cfg, stage_bests)
+                if hasattr(strategy, "front_document"):  # NSGA-II: the stage's Pareto front
+                    doc = strategy.front_document(cfg, problem, ga_state, s, g)
+                    atomic_write_json(run_dir / f"front_stage{s + 1}.json", doc)
             done += 1
             gens_this_session += 1
             if progress_fn is not None:

@@ -2,8 +2,8 @@
 
 ``GAITS`` maps each representation's ``name`` to its class; ``BUILTIN_GAITS`` maps
 built-in gait names to factories ("original", the thesis' start gait; "robust", the
-robust-evolved 1.7 kg gait of issue 11); ``load_gait`` resolves either a built-in name or a
-gait-file path.
+robust-evolved 1.7 kg gait of issue 11; "ready", standing still in the walk-ready pose);
+``load_gait`` resolves either a built-in name or a gait-file path.
 """
 
 from __future__ import annotations
@@ -12,6 +12,8 @@ import os
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
+
+import numpy as np
 
 from evogait.gait.base import Gait, short_repr
 from evogait.gait.file import (
@@ -48,7 +50,29 @@ def robust_gait() -> Gait:
         return load_gait_file(path)
 
 
-BUILTIN_GAITS: dict[str, Callable[[], Gait]] = {"original": original_gait, "robust": robust_gait}
+def ready_gait() -> Gait:
+    """Standing still in the Robotis walk-ready pose (MTN page 31), period 1 s: the start
+    that is no gait, for searches from nothing (e.g. the oscillator genome at zero
+    amplitude); arms and hip yaw held as in the original gait."""
+    from evogait.robot import default_robot
+
+    spec = default_robot()
+    ids = spec.gait_ids
+    ready = np.array(spec.ready_pose_ticks, dtype=float)[spec.index(ids)]
+    return MatrixGait(
+        table=ready[:, None].repeat(4, axis=1),
+        motor_ids=ids,
+        units="ax12",
+        period_s=1.0,
+        hold=original_gait().hold,
+    )
+
+
+BUILTIN_GAITS: dict[str, Callable[[], Gait]] = {
+    "original": original_gait,
+    "robust": robust_gait,
+    "ready": ready_gait,
+}
 
 
 def load_gait(spec: str | os.PathLike[str]) -> Gait:
