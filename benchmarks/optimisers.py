@@ -64,7 +64,7 @@ import numpy as np
 
 from evogait.atomic import atomic_write_json
 from evogait.errors import EvogaitError, InputError
-from evogait.evolve import STRATEGIES, make_problem
+from evogait.evolve import STRATEGIES
 from evogait.evolve.config import ConfigError, RunConfig, parse_config
 from evogait.evolve.rundir import LOG, load_run_config, read_rows
 
@@ -166,11 +166,11 @@ def planned_evals(cfg: RunConfig) -> list[int] | None:
 def seconds_per_eval(cfg: RunConfig) -> float:
     """Core-seconds of one rollout of the task's start genome (compile included)."""
     from evogait.evaluate import make_evaluator
-    from evogait.evolve.problem import run_eval_spec, start_gait
+    from evogait.evolve.problem import make_run_problem, run_eval_spec, start_gait
 
     template = start_gait(cfg)
     try:
-        problem = make_problem(cfg.search.representation, template, cfg.search.num_timestamps)
+        problem = make_run_problem(cfg, template)
         genome = problem.encode(problem.template)[None]
         with make_evaluator("threads", 1) as evaluate:
             t0 = time.perf_counter()

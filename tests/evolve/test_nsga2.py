@@ -257,11 +257,10 @@ def test_defaults_survival_with_robust_trials_and_old_configs_migrate():
 
 
 def _problem():
-    from evogait.evolve import make_problem
-    from evogait.evolve.problem import start_gait
+    from evogait.evolve.problem import make_run_problem, start_gait
 
     cfg = cfg_with()
-    return make_problem("matrix", start_gait(cfg), cfg.search.num_timestamps)
+    return make_run_problem(cfg, start_gait(cfg))
 
 
 # -- real runs ---------------------------------------------------------------------------

@@ -68,7 +68,11 @@ def test_period_config_checks_and_the_run_time_base():
     cfg = parse_config({**TINY, "search": {"period": {"evolve": True, "min_s": 0.5}}})
     tb = run_timebase(cfg)
     assert (tb.min_s, tb.max_s) == (0.5, 12.0)
-    assert tb.speed_rad_s == pytest.approx(servo_speed_rad_s(ServoParams()))
+    # The default speed cap, 300 moving-speed units, is below the AX-12's top speed.
+    assert tb.speed_rad_s == pytest.approx(300 * 0.111 * 2 * np.pi / 60)
+    assert tb.speed_rad_s < servo_speed_rad_s(ServoParams())
+    fast = parse_config({**TINY, "search": {"period": {"evolve": True, "speed_cap": 1023}}})
+    assert run_timebase(fast).speed_rad_s == pytest.approx(servo_speed_rad_s(ServoParams()))
     assert run_timebase(parse_config(TINY)) is None
     with pytest.raises(ConfigError, match="search.period") as exc:
         parse_config({"search": {"period": {"min_s": 3.0, "max_s": 2.0}}})

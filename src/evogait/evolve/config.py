@@ -41,6 +41,7 @@ from evogait.evolve.operators import CROSSOVERS, MUTATIONS, SELECTIONS
 from evogait.fitness import MAX_WEIGHT, FitnessConfig  # noqa: F401 (re-exported)
 from evogait.gait.base import MAX_PERIOD_S, MIN_PERIOD_S, short_repr
 from evogait.gait.file import read_text_file
+from evogait.hardware.calibration import DEFAULT_SPEED_CAP
 from evogait.gait.original import PHASE_UNITS_PER_CYCLE
 from evogait.robot import DEFAULT_ROBOT
 from evogait.robot.file import RobotModel
@@ -154,6 +155,12 @@ class PeriodConfig(Section):
     joints can follow at the servos' top speed, whatever this says)."""
     max_s: float = Field(12.0, ge=MIN_PERIOD_S, le=MAX_PERIOD_S)
     """Longest period, in s (the original gait: 11.8 s)."""
+    speed_cap: int = Field(DEFAULT_SPEED_CAP, ge=1, le=TICKS_MAX)
+    """Fastest joint speed a gait may ask for, in AX-12 moving-speed units (0.111 rpm
+    each): 300 (3.5 rad/s) is the speed cap `play` and `export` send at most by default
+    (hardware/calibration.py), so an evolved gait plays on the robot as it was simulated,
+    without lagging behind its table. The servo's own top speed (5.7 rad/s at 11.1 V)
+    bounds it too. Raise it with the calibration's ``speed_cap``."""
 
     @model_validator(mode="after")
     def _check(self) -> PeriodConfig:

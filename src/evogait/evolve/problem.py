@@ -146,8 +146,8 @@ class TickMatrix:
 
 
 def run_timebase(cfg: RunConfig) -> TimeBase | None:
-    """The run's period gene (``[search.period]``), bounded by its servo's top speed; None
-    when the period does not evolve."""
+    """The run's period gene (``[search.period]``), bounded by the lower of its servo's top
+    speed and ``speed_cap``; None when the period does not evolve."""
     period = cfg.search.period
     if not period.evolve:
         return None
@@ -161,7 +161,9 @@ def run_timebase(cfg: RunConfig) -> TimeBase | None:
         servo=sim.servo,
         model=sim.model.overrides,
     )
-    return TimeBase(period.min_s, period.max_s, servo_speed_rad_s(scenario.robot.servo))
+    servo = scenario.robot.servo
+    cap = replace(servo, moving_speed=period.speed_cap).speed_limit_rad_s
+    return TimeBase(period.min_s, period.max_s, min(servo_speed_rad_s(servo), cap))
 
 
 def make_run_problem(cfg: RunConfig, template: Gait):
