@@ -41,8 +41,8 @@ from evogait.evolve.operators import CROSSOVERS, MUTATIONS, SELECTIONS
 from evogait.fitness import MAX_WEIGHT, FitnessConfig  # noqa: F401 (re-exported)
 from evogait.gait.base import MAX_PERIOD_S, MIN_PERIOD_S, short_repr
 from evogait.gait.file import read_text_file
-from evogait.hardware.calibration import DEFAULT_SPEED_CAP
 from evogait.gait.original import PHASE_UNITS_PER_CYCLE
+from evogait.hardware.calibration import DEFAULT_SPEED_CAP
 from evogait.robot import DEFAULT_ROBOT
 from evogait.robot.file import RobotModel
 from evogait.robot.params import MAX_MASS_KG, MIN_MASS_KG, MassKg  # noqa: F401 (re-exported)
