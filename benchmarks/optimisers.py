@@ -86,8 +86,17 @@ STRATEGY_OVERRIDES: dict[str, dict[str, dict]] = {
         # A random start is far from any gait: search wide.
         "fast_scratch": {"search": {"cmaes": {"sigma0": 0.2}}},
     },
-    # NSGA-II's own defaults ([search.nsga2] objectives) until its merge says otherwise.
-    "nsga2": {"*": {"search": {"strategy": "nsga2"}}},
+    # NSGA-II trades the task's own fitness off against heading change and energy, so
+    # its best-by-fitness compares with the single-objective strategies; falls are a
+    # constraint (its default). The thesis' operators vary the genome, as for the GA.
+    "nsga2": {
+        "*": {
+            "search": {
+                "strategy": "nsga2",
+                "nsga2": {"objectives": ["fitness", "heading", "energy"]},
+            }
+        },
+    },
 }
 DEFAULT_POPULATION = 16
 DEFAULT_GENERATIONS = 10

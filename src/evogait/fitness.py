@@ -39,22 +39,26 @@ class FitnessConfig(Section):
     """Weight of the servos' mechanical work in J."""
     cycle_continuity: Weight = 0.0
     """Weight of the wrap-around jump of the gait in rad."""
+    heading: Weight = 0.0
+    """Weight of the absolute heading change in degrees (how far the walk turned)."""
 
 
 def fitness_of(metrics: dict, continuity_rad: float, w: FitnessConfig) -> float:
     """Weighted fitness (maximised). A numerically unstable rollout gets -inf.
 
     F = D - w_fall * fall_penalty - w_abs * ABS - w_zmp * zmp_error - w_energy * energy
-        - w_cont * cycle_continuity, with D = dx - |dy| (eq. 4.1) or the distance (2.4).
+        - w_cont * cycle_continuity - w_heading * |heading change in deg|, with
+        D = dx - |dy| (eq. 4.1) or the distance (2.4).
 
     With ``w.distance == 'speed'`` every accumulated term is divided by the play time T
     (``metrics['play_s']``: ``[simulation] duration_s``, else cycles x period):
     F = (dx - |dy| - w_fall * fall_penalty - w_abs * ABS - w_energy * energy) / T
         - w_zmp * zmp_error - w_cont * cycle_continuity,
-    in m/s (energy / T: mean mechanical power in W); ZMP error and continuity are not
-    accumulated over time and stay as they are. T is the time the gait was to play, not
-    the time to its fall: a gait that lunges and falls at once covers its few cm in the
-    whole T, so falling never buys speed, and the fall penalty costs penalty_m / T.
+    in m/s (energy / T: mean mechanical power in W); ZMP error, continuity and heading
+    change are not accumulated over time and stay as they are. T is the time the gait
+    was to play, not the time to its fall: a gait that lunges and falls at once covers
+    its few cm in the whole T, so falling never buys speed, and the fall penalty costs
+    penalty_m / T.
 
     Args:
       metrics: ``evogait.metrics.compute_metrics`` of the rollout (with 'play_s' for
@@ -74,4 +78,6 @@ def fitness_of(metrics: dict, continuity_rad: float, w: FitnessConfig) -> float:
         f /= metrics["play_s"]
     f -= w.zmp_error * (metrics["zmp_error_m"] or 0.0)
     f -= w.cycle_continuity * continuity_rad
+    if w.heading:  # (a weight of 0 leaves the thesis' fitness bit for bit as it was)
+        f -= w.heading * abs(metrics["heading_change_deg"] or 0.0)
     return float(f) if np.isfinite(f) else float("-inf")

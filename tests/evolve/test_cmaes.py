@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 import zipfile
+from importlib.util import find_spec
 
 import numpy as np
 import pytest
@@ -97,6 +98,10 @@ def test_interrupted_and_resumed_equals_uninterrupted_on_any_backend(tmp_path, m
     a, b = load_checkpoint(find_latest(ref)), load_checkpoint(find_latest(run))
     for key in ("mean", "seed", "history"):
         np.testing.assert_array_equal(a["strategy_state"][key], b["strategy_state"][key])
+    if find_spec("ray") is not None:  # a real local Ray, started by the evaluator
+        on_ray = create_run(cfg_with(backend="ray", workers=2), tmp_path / "ray")
+        run_evolution(on_ray)
+        assert_same_run(ref, on_ray)
 
 
 def test_each_stage_restarts_cma_from_the_last_stages_best(tmp_path):

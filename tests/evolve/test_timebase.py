@@ -49,3 +49,21 @@ def test_duration_out_of_range_is_one_line(value):
 def test_default_config_has_no_duration():
     cfg = parse_config({})
     assert cfg.simulation.duration_s is None and cfg.fitness.distance == "straightness"
+
+
+def test_the_heading_weight_takes_the_absolute_turn_off_and_zero_changes_nothing():
+    spec = EvalSpec(num_cycles=1)
+    with Simulator(1) as sim:
+        (s,) = simulate_and_score(sim, [original_gait(seconds_per_phase=0.2)], spec.scenario(0.58))
+    from evogait.fitness import fitness_of
+
+    m, cont = s.metrics, s.metrics["cycle_continuity_rad"]
+    plain = fitness_of(m, cont, FitnessConfig())
+    assert plain == s.fitness
+    turned = fitness_of(m, cont, FitnessConfig(heading=0.5))
+    assert turned == pytest.approx(plain - 0.5 * abs(m["heading_change_deg"]))
+    assert abs(m["heading_change_deg"]) > 0  # the test measures something
+    timed = {**m, "play_s": 2.0}
+    speed = fitness_of(timed, cont, FitnessConfig(distance="speed", heading=0.5))
+    base = fitness_of(timed, cont, FitnessConfig(distance="speed"))
+    assert speed == pytest.approx(base - 0.5 * abs(m["heading_change_deg"]))  # not per second

@@ -437,7 +437,7 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     (before CMA-ES) gets its defaults, which that strategy never reads; likewise any
     other strategy's ``[search]`` without ``nsga2`` (before NSGA-II). One without
     ``period`` (before the period gene) gets a fixed period and the oscillator defaults,
-    which a matrix run never reads.
+    which a matrix run never reads. A ``[fitness]`` without ``heading`` weighs it 0.
     The run's digest stays that of the file as written (``rundir.config_sha256`` of the
     raw mapping).
     """
@@ -466,6 +466,10 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     if isinstance(search, Mapping) and "nsga2" not in search and search.get("strategy") != "nsga2":
         # Runs before NSGA-II: [search.nsga2] decides nothing for the other strategies.
         out["search"] = {**search, "nsga2": NSGA2Config().model_dump(mode="json")}
+    fit = out.get("fitness")
+    if isinstance(fit, Mapping) and "heading" not in fit:
+        # Runs before the heading weight did not weigh the heading.
+        out["fitness"] = {**fit, "heading": 0.0}
     ranges = out.get("randomise")
     if isinstance(ranges, Mapping):
         out["randomise"] = {**{k: list(v) for k, v in ADDED_RANGES.items()}, **ranges}

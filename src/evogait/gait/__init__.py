@@ -2,7 +2,8 @@
 
 ``GAITS`` maps each representation's ``name`` to its class; ``BUILTIN_GAITS`` maps
 built-in gait names to factories ("original", the thesis' start gait; "robust", the
-robust-evolved 1.7 kg gait of issue 11; "ready", standing still in the walk-ready pose);
+robust-evolved 1.7 kg gait of issue 11; "fast", the fast walk of issue 13; "ready",
+standing still in the walk-ready pose);
 ``load_gait`` resolves either a built-in name or a gait-file path.
 """
 
@@ -42,12 +43,28 @@ ROBUST_GAIT_FILE = "data/robust.json"
 how it was made (config, seed, evogait version, run)."""
 
 
+FAST_GAIT_FILE = "data/fast.json"
+"""The built-in ``fast`` gait, a gait file in this package; ``meta.made_by`` records the
+two runs that made it (commands, configs, seeds, optimiser, evogait version)."""
+
+
+def _packaged(name: str) -> Gait:
+    ref = resources.files(__name__).joinpath(name)
+    with resources.as_file(ref) as path:
+        return load_gait_file(path)
+
+
 def robust_gait() -> Gait:
     """The robust-evolved 1.7 kg gait: the best of ``experiments/robust_curriculum.toml``
     (seed 0), every individual scored on 5 random variants of the robot (issue 11)."""
-    ref = resources.files(__name__).joinpath(ROBUST_GAIT_FILE)
-    with resources.as_file(ref) as path:
-        return load_gait_file(path)
+    return _packaged(ROBUST_GAIT_FILE)
+
+
+def fast_gait() -> Gait:
+    """The fast 1.7 kg walk (issue 13): CMA-ES over the oscillator genome and the period,
+    ``experiments/fast_walk.toml`` from standing, then ``experiments/fast_robust.toml``
+    scored on 6 random variants per individual."""
+    return _packaged(FAST_GAIT_FILE)
 
 
 def ready_gait() -> Gait:
@@ -71,6 +88,7 @@ def ready_gait() -> Gait:
 BUILTIN_GAITS: dict[str, Callable[[], Gait]] = {
     "original": original_gait,
     "robust": robust_gait,
+    "fast": fast_gait,
     "ready": ready_gait,
 }
 
