@@ -69,10 +69,13 @@ def test_period_config_checks_and_the_run_time_base():
     tb = run_timebase(cfg)
     assert (tb.min_s, tb.max_s) == (0.5, 12.0)
     # The default speed cap, 300 moving-speed units, is below the AX-12's top speed.
-    assert tb.speed_rad_s == pytest.approx(300 * 0.111 * 2 * np.pi / 60)
+    # less one tick per 23 ms step of headroom for whole-tick goals.
+    headroom = units.RAD_PER_TICK / 0.023
+    assert tb.speed_rad_s == pytest.approx(300 * 0.111 * 2 * np.pi / 60 - headroom)
     assert tb.speed_rad_s < servo_speed_rad_s(ServoParams())
     fast = parse_config({**TINY, "search": {"period": {"evolve": True, "speed_cap": 1023}}})
-    assert run_timebase(fast).speed_rad_s == pytest.approx(servo_speed_rad_s(ServoParams()))
+    top = servo_speed_rad_s(ServoParams()) - headroom
+    assert run_timebase(fast).speed_rad_s == pytest.approx(top)
     assert run_timebase(parse_config(TINY)) is None
     with pytest.raises(ConfigError, match="search.period") as exc:
         parse_config({"search": {"period": {"min_s": 3.0, "max_s": 2.0}}})
@@ -110,3 +113,21 @@ def test_an_evolving_period_run_resumes_bit_identically(tmp_path, strategy):
     problem = make_run_problem(cfg, original_gait(seconds_per_phase=0.3))
     assert problem.genome_shape == (11, 40)
     assert 1.0 <= best.period_s <= 6.0
+
+
+def test_a_gait_clamped_to_the_speed_cap_plays_on_the_robot_without_lagging():
+    from evogait.evolve.oscillator import Oscillator
+    from evogait.hardware.calibration import Calibration
+    from evogait.hardware.plan import make_plan, speed_shortfall
+
+    cfg = parse_config({**TINY, "search": {"representation": "oscillator",
+                                           "period": {"evolve": True}}})  # fmt: skip
+    problem = make_run_problem(cfg, original_gait())
+    assert isinstance(problem, Oscillator)
+    rng = np.random.default_rng(11)
+    for _ in range(5):  # wide random gaits asked to play at the shortest period
+        genome = rng.uniform(0, 1023, problem.genome_shape)
+        genome[0, -1] = 0.0
+        gait = problem.decode(genome)
+        assert gait.period_s > cfg.search.period.min_s  # the cap, not the gene, decided
+        assert speed_shortfall(make_plan(gait, Calibration(), clamp=True)) is None

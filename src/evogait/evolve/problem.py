@@ -24,6 +24,7 @@ import numpy as np
 from evogait import units
 from evogait.evaluate import EvalSpec
 from evogait.evolve.timebase import TimeBase, servo_speed_rad_s
+from evogait.hardware.plan import DEFAULT_STEP_MS
 from evogait.gait import Gait, GaitFileError, MatrixGait, load_gait, original_gait
 from evogait.robot import get_robot
 
@@ -147,7 +148,7 @@ class TickMatrix:
 
 def run_timebase(cfg: RunConfig) -> TimeBase | None:
     """The run's period gene (``[search.period]``), bounded by the lower of its servo's top
-    speed and ``speed_cap``; None when the period does not evolve."""
+    speed and ``speed_cap``, less ``ROUNDING``; None when the period does not evolve."""
     period = cfg.search.period
     if not period.evolve:
         return None
@@ -163,7 +164,14 @@ def run_timebase(cfg: RunConfig) -> TimeBase | None:
     )
     servo = scenario.robot.servo
     cap = replace(servo, moving_speed=period.speed_cap).speed_limit_rad_s
-    return TimeBase(period.min_s, period.max_s, min(servo_speed_rad_s(servo), cap))
+    return TimeBase(period.min_s, period.max_s, min(servo_speed_rad_s(servo), cap) - ROUNDING)
+
+
+ROUNDING = units.RAD_PER_TICK / ((DEFAULT_STEP_MS - 1) / 1000.0)
+"""Speed headroom in rad/s for whole-tick goals: ``play`` and ``export`` send integer goals
+every ~24 ms (23-24 ms steps), so rounding can add one tick per step to the speed a
+servo needs (0.22 rad/s); the period gene keeps that much below the cap, so no step of
+an evolved gait needs more than ``speed_cap``."""
 
 
 def make_run_problem(cfg: RunConfig, template: Gait):

@@ -1,0 +1,78 @@
+"""The built-in `fast` gait (issue 13): it records how it was made (two runs and a
+selection), walks at least 10 cm/s straight over 30 s at 1.7 kg, and plays on the
+robot within the speed cap."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from evogait.cli import cli
+from evogait.evolve.config import parse_config
+from evogait.fitness import FitnessConfig
+from evogait.gait import MatrixGait, load_gait
+from evogait.hardware.calibration import Calibration
+from evogait.hardware.plan import check_plan, make_plan, speed_shortfall
+from evogait.score import simulate_and_score
+from evogait.sim.rollout import Simulator
+from evogait.sim.scenario import Scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _made_by() -> dict:
+    ref = resources.files("evogait.gait").joinpath("data/fast.json")
+    return json.loads(ref.read_text())["meta"]["made_by"]
+
+
+def test_its_file_records_both_runs_configs_seeds_optimiser_and_version():
+    made = _made_by()
+    assert made["optimiser"].startswith("cmaes") and made["evogait"]
+    assert [c.split()[2] for c in made["commands"][:2]] == [
+        "experiments/fast_walk.toml",
+        "experiments/fast_robust.toml",
+    ]
+    assert made["commands"][2].startswith("python experiments/select_fast.py runs/fast_robust")
+    selection = made["steps"][2]["selection"]
+    assert selection["run"] == "fast_robust" and selection["validation"]["trials"] == 30
+    for step, name in zip(made["steps"][:2], ("fast_walk", "fast_robust"), strict=True):
+        recorded = parse_config(step["config"])
+        shipped = parse_config(tomllib.loads((ROOT / f"experiments/{name}.toml").read_text()))
+        for section in ("search", "fitness", "simulation", "robust", "randomise", "stages"):
+            assert getattr(recorded, section) == getattr(shipped, section), (name, section)
+        assert step["seed"] == shipped.seed
+    assert made["config"] == made["steps"][1]["config"] and made["seed"] == made["steps"][1]["seed"]
+
+
+@pytest.fixture(scope="module")
+def walked():
+    gait = load_gait("fast")
+    scenario = Scenario.for_robot(1.7, duration_s=30.0)
+    with Simulator() as sim:
+        (s,) = simulate_and_score(sim, [gait], scenario, FitnessConfig(distance="speed"))
+    return gait, s.metrics
+
+
+def test_it_walks_10_cm_s_straight_for_30_s_on_the_nominal_heavy_robot(walked):
+    gait, m = walked
+    assert isinstance(gait, MatrixGait) and gait.robot == "bioloid-a"
+    assert not m["fell"] and m["sim_time_s"] == pytest.approx(30.0)
+    assert m["speed_m_s"] >= 0.10
+    assert abs(m["heading_change_deg"]) < 15.0
+    assert abs(m["dy_m"]) < 0.1 * m["dx_m"]
+
+
+def test_every_hardware_path_takes_it_within_the_default_speed_cap(tmp_path):
+    plan = make_plan(load_gait("fast"), Calibration())
+    check_plan(plan)
+    assert speed_shortfall(plan) is None  # evolved within [search.period] speed_cap = 300
+    runner = CliRunner()
+    for fmt, out in (("mtn", "f.mtn"), ("cm530-c", "fw")):
+        res = runner.invoke(cli, ["export", "fast", "--format", fmt, "--out", str(tmp_path / out)])
+        assert res.exit_code == 0, res.output
+        assert "lag" not in res.output
