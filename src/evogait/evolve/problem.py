@@ -24,8 +24,8 @@ import numpy as np
 from evogait import units
 from evogait.evaluate import EvalSpec
 from evogait.evolve.timebase import TimeBase, servo_speed_rad_s
-from evogait.hardware.plan import DEFAULT_STEP_MS
 from evogait.gait import Gait, GaitFileError, MatrixGait, load_gait, original_gait
+from evogait.hardware.plan import DEFAULT_STEP_MS
 from evogait.robot import get_robot
 
 if TYPE_CHECKING:
