@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from tiny_run import TINY, assert_same_run, interrupt_after_generation_1
 
+from evogait.evolve.checkpoint import find_latest, load_checkpoint
 from evogait.evolve.config import parse_config
 from evogait.evolve.oscillator import SAMPLES, Oscillator, joint_groups, mirror_sign
 from evogait.evolve.problem import make_run_problem
@@ -111,3 +112,24 @@ def test_an_oscillator_run_from_scratch_resumes_bit_identically(tmp_path, strate
     assert_same_run(ref, run)
     best = load_gait_file(ref / "best.json")
     assert best.name == "matrix" and best.table.shape == (10, SAMPLES)
+
+
+def test_a_walk_imported_from_a_roboplus_file_seeds_a_fast_walk_search(tmp_path):
+    """The user's own motion file -> gait file -> `init.gait` of an oscillator run."""
+    from pathlib import Path
+
+    from evogait.cli import main
+
+    mtn = Path(__file__).resolve().parents[1] / "regression/data/original.mtn"
+    walk = tmp_path / "walk.json"
+    assert main(["import", str(mtn), "--pages", "1-5", "--out", str(walk)]) == 0
+    stages = [{"mass_kg": 1.7, "generations": 2}]
+    cfg = parse_config({**OSC, "strategy": "cmaes", "init": {"gait": str(walk)},
+                        "cmaes": {"sigma0": 0.02}, "stages": stages})  # fmt: skip
+    problem = make_run_problem(cfg, load_gait_file(walk))
+    start = problem.encode(load_gait_file(walk))
+    run = create_run(cfg, tmp_path / "run")
+    run_evolution(run)
+    first = load_checkpoint(tmp_path / "run/checkpoints/s00_g000000.npz")
+    np.testing.assert_array_equal(first["strategy_state"]["mean"], start)  # CMA starts there
+    assert find_latest(run).name == "s00_g000001.npz" and (run / "best.json").is_file()
