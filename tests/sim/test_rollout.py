@@ -7,11 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from evogait.fitness import FitnessConfig
 from evogait.gait import MatrixGait, original_gait
 from evogait.metrics import compute_metrics
 from evogait.robot import pose
 from evogait.robot.build import build_model
 from evogait.robot.params import FORMULA_SERVO, RobotParams, ServoParams
+from evogait.score import simulate_and_score
 from evogait.sim.rollout import Simulator, simulate
 from evogait.sim.scenario import Scenario
 from evogait.sim.servo import command_profile
@@ -138,3 +140,34 @@ def test_original_gait_walks_on_the_light_model():
     m = compute_metrics(t, z_fall, penalty)
     assert not m["fell"] and not m["unstable"]
     assert m["dx_m"] > 0.3
+
+
+def test_a_robot_thrown_by_its_first_pose_is_flagged_non_physical():
+    # A random oscillator gait the benchmark evolved from scratch (fast_scratch, thesis
+    # GA, seed 0): its first pose interpenetrates, the contact solver throws the robot
+    # 16 m high and 6.5 m forward, and without this check it scored 0.19 m/s.
+    from pathlib import Path
+
+    from evogait.gait import load_gait_file
+    from evogait.sim.rollout import MAX_HEIGHT_M
+
+    gait = load_gait_file(Path(__file__).parent / "data/thrown.json")
+    sc = Scenario(robot=RobotParams(mass_kg=1.7), duration_s=30.0)
+    (t,) = simulate([gait], sc, num_threads=1)
+    assert t.unstable and t.error.startswith("non-physical motion")
+    assert t.num_samples == 0 or (t.p_pos[:, 2] <= MAX_HEIGHT_M).all()
+    with Simulator(1) as sim:
+        (s,) = simulate_and_score(sim, [gait], sc, FitnessConfig(distance="speed"))
+    assert s.fitness == float("-inf") and s.metrics["unstable"]
+
+
+def test_walks_and_falls_stay_far_inside_the_physical_bounds():
+    from evogait.sim.rollout import MAX_HEIGHT_M, MAX_SPEED_M_S
+
+    sc = Scenario(robot=RobotParams(mass_kg=1.7), num_cycles=1, stop_on_fall=False)
+    fast = original_gait(seconds_per_phase=0.1)  # 1.4 s cycles: it falls over
+    trajs = simulate([original_gait(), fast], sc, num_threads=1)
+    for t in trajs:
+        assert not t.unstable
+        speed = np.linalg.norm(np.diff(t.p_pos, axis=0), axis=1) / sc.record_dt
+        assert t.p_pos[:, 2].max() < MAX_HEIGHT_M / 2 and speed.max() < MAX_SPEED_M_S / 2

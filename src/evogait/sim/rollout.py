@@ -30,6 +30,14 @@ from evogait.sim.servo import GoalSchedule, command_profile
 from evogait.sim.trajectory import Trajectory
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+MAX_HEIGHT_M = 1.0
+"""Highest the tracked point P may rise: the Type A stands about 0.3 m tall and its
+servos cannot throw it higher. A pose whose links interpenetrate (a random first pose
+can cross the legs through each other) is expelled by the contact solver and flies;
+such a rollout is non-physical and scored as unstable physics."""
+MAX_SPEED_M_S = 5.0
+"""Fastest P may move between physics steps: twice free fall from the robot's height,
+ten times anything a walk or a fall of the robot reaches."""
 
 
 class GaitLike(Protocol):
@@ -239,6 +247,7 @@ def _simulate(
     unstable = np.zeros(nb, dtype=bool)
     errors: list[str | None] = [None] * nb
     sim_steps = np.zeros(nb, dtype=int)
+    last_p: list[np.ndarray | None] = [None] * nb  # P at the end of the previous chunk
     j0 = 0
     while active.any():
         ids = np.flatnonzero(active)
@@ -262,14 +271,20 @@ def _simulate(
         sim_steps[ids] += n
         for row, i in enumerate(ids):
             ok_rows = _finite_prefix(out_state[row], sensordata[row], j0, dt)
+            flew = _physical_prefix(sensordata[row][:ok_rows, layout.p_pos], last_p[i], dt)
             keep = steps < total_steps[i]
             rec = keep & (steps >= settle_steps) & ((steps - settle_steps) % every == 0)
-            rec[ok_rows:] = False
+            rec[min(ok_rows, flew):] = False
             records[i].append(sensordata[row][rec])
             targets[i].append(goal[row][rec])
-            if ok_rows < n:
+            if ok_rows < n:  # diverged (it may have flown on the way: same verdict)
                 unstable[i], errors[i], active[i] = True, "unstable physics", False
                 continue
+            if flew < ok_rows:
+                why = "non-physical motion (the robot was thrown: interpenetrating links?)"
+                unstable[i], errors[i], active[i] = True, why, False
+                continue
+            last_p[i] = sensordata[row][n - 1, layout.p_pos]
             state[i] = out_state[row, -1]
             done = j0 + n >= total_steps[i]
             if sc.stop_on_fall and rec.any():
@@ -294,6 +309,17 @@ def _simulate(
         )
         for i in range(nb)
     ]
+
+
+def _physical_prefix(p: np.ndarray, before: np.ndarray | None, dt: float) -> int:
+    """Number of leading steps in which P stays below ``MAX_HEIGHT_M`` and moves slower
+    than ``MAX_SPEED_M_S`` (``before``: P one step earlier, None at the start)."""
+    if not len(p):
+        return 0
+    prev = np.vstack([p[:1] if before is None else before[None], p[:-1]])
+    speed = np.linalg.norm(p - prev, axis=1) / dt
+    bad = np.flatnonzero((p[:, 2] > MAX_HEIGHT_M) | (speed > MAX_SPEED_M_S))
+    return int(bad[0]) if bad.size else len(p)
 
 
 def _finite_prefix(states: np.ndarray, sensordata: np.ndarray, j0: int, dt: float) -> int:
