@@ -21,7 +21,6 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -197,15 +196,9 @@ class ThesisGA:
         state: GAState,
     ) -> GAState:
         """The state with the asked members' fitness and metrics filled in, in ask order."""
-        pending = state.pending
-        if len(genomes) != len(pending) or len(fitness) != len(pending):
-            raise ValueError(f"told {len(fitness)} results for {len(pending)} asked genomes")
-        fit = state.fitness.copy()
-        fit[pending] = fitness
-        told = list(state.metrics)
-        for i, m in zip(pending, metrics, strict=True):
-            told[i] = m
-        return replace(state, fitness=fit, metrics=tuple(told))
+        if len(genomes) != len(state.pending):
+            raise ValueError(f"told {len(fitness)} results for {len(state.pending)} asked genomes")
+        return state.told(fitness, metrics)
 
     def diversity(self, state: GAState) -> float:
         """Mean over genes of the population's standard deviation, in ticks."""

@@ -266,14 +266,10 @@ class NSGA2:
         """The P survivors once the asked members' results are in, with their objective
         values, and rank and crowding recomputed among the survivors (falls as a
         constraint unless ``falls`` is 'objective')."""
-        pending = state.pending
-        if len(genomes) != len(pending) or len(fitness) != len(pending):
-            raise ValueError(f"told {len(fitness)} results for {len(pending)} asked genomes")
-        fit = state.fitness.copy()
-        fit[pending] = fitness
-        told = list(state.metrics)
-        for i, m in zip(pending, metrics, strict=True):
-            told[i] = m
+        if len(genomes) != len(state.pending):
+            raise ValueError(f"told {len(fitness)} results for {len(state.pending)} asked genomes")
+        filled = state.told(fitness, metrics)
+        fit, told = filled.fitness, list(filled.metrics)
         natural = obj.values(self.names, told, fit)
         minimised = obj.minimised(self.names, natural)
         v = obj.violations(told, fit) if self.cfg.nsga2.falls == "constraint" else None

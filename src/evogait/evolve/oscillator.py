@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from evogait import units
-from evogait.evolve.problem import hold_in_ticks
+from evogait.evolve.problem import gait_of
 from evogait.evolve.timebase import GENE_HI, TimeBase
 from evogait.gait import Gait, MatrixGait
 
@@ -119,16 +119,7 @@ class OscillatorDecoder:
                 delta[mirror] = sign * (offset + (((-1.0) ** k)[:, None] * waves).sum(0))
         lo, hi = spec.tick_limits_array[spec.index(ids)].T
         ready = np.array(spec.ready_pose_ticks, dtype=float)[spec.index(ids)]
-        table = np.clip(ready[:, None] + delta, lo[:, None], hi[:, None])
-        gait = MatrixGait(
-            table=table,
-            motor_ids=t.motor_ids,
-            units="ax12",
-            period_s=t.period_s,
-            hold=hold_in_ticks(t),
-            robot=t.robot,
-            compliance=t.compliance,
-        )
+        gait = gait_of(np.clip(ready[:, None] + delta, lo[:, None], hi[:, None]), t)
         if self.timebase is None:
             return gait
         return self.timebase.played(gait, self.timebase.period_of(genome.ravel()[-1]))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -39,6 +39,20 @@ class GAState:
         """The state of a checkpoint (``as_dict`` or a v1/v2 checkpoint's state dict)."""
         fitness = np.asarray(data["fitness"], dtype=np.float64)
         return cls(np.asarray(data["population"]), fitness, tuple(data["metrics"]))
+
+    def told(self, fitness, metrics) -> GAState:
+        """This state with the pending members' fitness and metrics filled in, in order.
+
+        Raises ValueError unless there is one result per pending member."""
+        pending = self.pending
+        if len(fitness) != len(pending) or len(metrics) != len(pending):
+            raise ValueError(f"told {len(fitness)} results for {len(pending)} asked genomes")
+        fit = self.fitness.copy()
+        fit[pending] = fitness
+        told = list(self.metrics)
+        for i, m in zip(pending, metrics, strict=True):
+            told[i] = m
+        return replace(self, fitness=fit, metrics=tuple(told))
 
     def best_index(self) -> int:
         """Index of the fittest evaluated member (the lowest on ties; -inf/NaN never win)."""

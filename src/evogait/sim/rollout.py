@@ -274,7 +274,7 @@ def _simulate(
             flew = _physical_prefix(sensordata[row][:ok_rows, layout.p_pos], last_p[i], dt)
             keep = steps < total_steps[i]
             rec = keep & (steps >= settle_steps) & ((steps - settle_steps) % every == 0)
-            rec[min(ok_rows, flew):] = False
+            rec[min(ok_rows, flew) :] = False
             records[i].append(sensordata[row][rec])
             targets[i].append(goal[row][rec])
             if ok_rows < n:  # diverged (it may have flown on the way: same verdict)
