@@ -97,9 +97,12 @@ class RunData:
 
 
 def original_entry(run: RunData, mass_kg: float) -> GaitEntry:
-    """The run's start gait on a robot of ``mass_kg``."""
+    """The run's start gait on a robot of ``mass_kg`` (labelled 'original' for the
+    thesis' gait, else by its name: e.g. 'start gait ready' for a search from standing)."""
+    start = run.config.search.init.gait
+    name = "original" if start == "original" else f"start gait {Path(start).name}"
     return GaitEntry(
-        f"original, {mass_kg:.2f} kg",
+        f"{name}, {mass_kg:.2f} kg",
         "original",
         run.original,
         mass_kg,
