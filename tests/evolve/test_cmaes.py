@@ -9,7 +9,7 @@ from importlib.util import find_spec
 
 import numpy as np
 import pytest
-from tiny_run import TINY, assert_same_run, interrupt_after_generation_1
+from tiny_run import TINY, assert_same_run, interrupt_after_generation_1, run_on_local_ray
 
 from evogait.evolve.checkpoint import find_latest, list_checkpoints, load_checkpoint
 from evogait.evolve.cmaes import CMAES, PENALTY, cma_values
@@ -99,9 +99,11 @@ def test_interrupted_and_resumed_equals_uninterrupted_on_any_backend(tmp_path, m
     for key in ("mean", "seed", "history"):
         np.testing.assert_array_equal(a["strategy_state"][key], b["strategy_state"][key])
     if find_spec("ray") is not None:  # a real local Ray, started by the evaluator
-        on_ray = create_run(cfg_with(backend="ray", workers=2), tmp_path / "ray")
-        run_evolution(on_ray)
+        on_ray = create_run(cfg_with(), tmp_path / "ray")
+        run_on_local_ray(on_ray)
         assert_same_run(ref, on_ray)
+        rows = [json.loads(x) for x in (on_ray / "metrics.jsonl").read_text().splitlines()]
+        assert {r["backend"] for r in rows} == {"ray"}
 
 
 def test_each_stage_restarts_cma_from_the_last_stages_best(tmp_path):

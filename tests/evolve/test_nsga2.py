@@ -10,7 +10,7 @@ from importlib.util import find_spec
 
 import numpy as np
 import pytest
-from tiny_run import assert_same_run, final, interrupt_after_generation_1
+from tiny_run import assert_same_run, final, interrupt_after_generation_1, run_on_local_ray
 
 from evogait.evolve import objectives as obj
 from evogait.evolve.checkpoint import find_latest, list_checkpoints, load_checkpoint
@@ -315,7 +315,10 @@ def test_interrupted_and_resumed_equals_uninterrupted_on_every_backend(tmp_path)
         backends.append(("ray", 2))  # a real local Ray, started by the evaluator
     for backend, workers in backends:
         other = create_run(cfg_with(backend=backend, workers=workers), tmp_path / backend)
-        run_evolution(other)
+        if backend == "ray":
+            run_on_local_ray(other)
+        else:
+            run_evolution(other)
         assert_same_run(ref, other)
         rows = [json.loads(x) for x in (other / "metrics.jsonl").read_text().splitlines()]
         assert {r["backend"] for r in rows} == {backend}

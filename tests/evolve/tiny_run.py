@@ -4,6 +4,8 @@ how two finished runs are compared."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -55,3 +57,14 @@ def interrupt_after_generation_1(run: Path) -> None:
     with pytest.raises(KeyboardInterrupt):
         run_evolution(run, progress_fn=stop_after_gen_1)
     assert find_latest(run).name == "s00_g000001.npz" and not (run / "best.json").exists()
+
+
+def run_on_local_ray(run: Path) -> None:
+    """Run ``run`` to its end on a real local Ray (2 actors) in a fresh process.
+
+    ``evogait resume RUN --backend ray`` in a subprocess: Ray keeps its configuration
+    per process, and the cluster test (tests/evaluate/test_ray_cluster.py) leaves this
+    one's set for token authentication, which a new local instance then refuses."""
+    cmd = [sys.executable, "-m", "evogait.cli", "resume", str(run), "--backend", "ray"]
+    done = subprocess.run([*cmd, "--workers", "2"], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
