@@ -292,6 +292,13 @@ def test_a_tiny_nsga2_run_checkpoints_data_and_its_best_is_the_fittest(tmp_path)
         k: v for k, v in front.items() if k not in ("checkpoint", "population")
     }
     assert front["members"] and all(m["gait"]["format"] for m in front["members"])
+    # The runner wrote the stage's front file, and a resume after a kill that cut it
+    # writes it again from the checkpoint, the same bytes.
+    written = (run / "front_stage1.json").read_bytes()
+    assert json.loads(written) == json.loads(json.dumps(hook))
+    (run / "front_stage1.json").unlink()
+    run_evolution(run)  # finished: nothing to evolve, the missing file is written
+    assert (run / "front_stage1.json").read_bytes() == written
     ranks = state["strategy_state"]["rank"]
     assert sorted(m["index"] for m in front["members"]) == np.flatnonzero(ranks == 0).tolist()
     for m in front["members"]:  # the objectives are the metrics' own numbers

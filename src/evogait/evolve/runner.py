@@ -241,6 +241,7 @@ def run_evolution(
             s, g = state["stage"], state["generation"] + 1
             if g >= cfg.stages[s].generations:
                 s, g = s + 1, 0
+                _write_front(run_dir, cfg, template, state)  # a kill may have cut it
         _write_bests(run_dir, cfg, stage_bests, warn)
         _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
               progress_fn, allow_pickle)  # fmt: skip
@@ -310,6 +311,19 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
                     }
                 )
             s, g = (s + 1, 0) if last_of_stage else (s, g + 1)
+
+
+def _write_front(run_dir: Path, cfg: RunConfig, template: Gait, state: dict) -> None:
+    """The Pareto front file of the stage a checkpoint ends, if its strategy writes one
+    and the file is missing (a kill between the checkpoint and the file)."""
+    strategy = make_strategy(cfg.search.strategy, cfg.search)
+    path = run_dir / f"front_stage{state['stage'] + 1}.json"
+    if not hasattr(strategy, "front_document") or path.is_file():
+        return
+    told = strategy.state_class.from_dict(state)
+    problem = make_run_problem(cfg, template)
+    doc = strategy.front_document(cfg, problem, told, state["stage"], state["generation"])
+    atomic_write_json(path, doc)
 
 
 def _all_pending(state: GAState) -> GAState:
