@@ -92,23 +92,33 @@ def _breed(
     children = []
     for a, b in pairs:
         main, second = (a, b) if fitness[a] >= fitness[b] else (b, a)
-        children.append(
-            ops.make_child(
-                rng,
-                population[main],
-                population[second],
-                crossover_kind=cfg.crossover,
-                mutation_kind=cfg.mutation,
-                min_range=cfg.crossover_min_range,
-                rate=cfg.mutation_rate,
-                sigma=cfg.mutation_sigma,
-                min_step=cfg.mutation_min_step,
-                closure_strength=cfg.closure_strength,
-                lo=lo,
-                hi=hi,
-            )
-        )
+        children.append(child_of(rng, population[main], population[second], cfg, lo, hi))
     return keep, children
+
+
+def child_of(
+    rng: np.random.Generator,
+    main: np.ndarray,
+    second: np.ndarray,
+    cfg: Any,
+    lo: float = TICK_LO,
+    hi: float = TICK_HI,
+) -> np.ndarray:
+    """``ops.make_child`` with the ``[search]`` crossover, mutation and closure settings."""
+    return ops.make_child(
+        rng,
+        main,
+        second,
+        crossover_kind=cfg.crossover,
+        mutation_kind=cfg.mutation,
+        min_range=cfg.crossover_min_range,
+        rate=cfg.mutation_rate,
+        sigma=cfg.mutation_sigma,
+        min_step=cfg.mutation_min_step,
+        closure_strength=cfg.closure_strength,
+        lo=lo,
+        hi=hi,
+    )
 
 
 def next_generation(

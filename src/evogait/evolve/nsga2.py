@@ -51,8 +51,7 @@ import numpy as np
 
 from evogait.errors import InputError
 from evogait.evolve import objectives as obj
-from evogait.evolve import operators as ops
-from evogait.evolve.ga import TICK_HI, TICK_LO, diversity, initial_population
+from evogait.evolve.ga import TICK_HI, TICK_LO, child_of, diversity, initial_population
 from evogait.evolve.state import NSGAState
 
 FRONT_FORMAT = "evogait-front"
@@ -212,19 +211,8 @@ class NSGA2:
             swap = better(state.rank, state.crowding, np.array([a]), np.array([b]))[0]
             main, second = (b, a) if swap else (a, b)
             out.append(
-                ops.make_child(
-                    rng,
-                    state.population[main],
-                    state.population[second],
-                    crossover_kind=cfg.crossover,
-                    mutation_kind=cfg.mutation,
-                    min_range=cfg.crossover_min_range,
-                    rate=cfg.mutation_rate,
-                    sigma=cfg.mutation_sigma,
-                    min_step=cfg.mutation_min_step,
-                    closure_strength=cfg.closure_strength,
-                    lo=self.lo,
-                    hi=self.hi,
+                child_of(
+                    rng, state.population[main], state.population[second], cfg, self.lo, self.hi
                 )
             )
         return np.stack(out)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import ClassVar
 
 import numpy as np
 
@@ -59,8 +60,48 @@ class GAState:
         return int(np.argmax(np.where(np.isfinite(self.fitness), self.fitness, -np.inf)))
 
 
+class _StrategyState(GAState):
+    """A GAState plus a strategy's own arrays, checkpointed as 'strategy_state'.
+
+    Subclasses name them in ``EXTRA`` (field -> numpy dtype; a 0-d int field is read back
+    as a Python int) and ``WHAT``/``ARTICLE`` (the strategy, for the refusal of another
+    strategy's checkpoint).
+    """
+
+    EXTRA: ClassVar[dict[str, type]] = {}
+    WHAT: ClassVar[str] = ""
+    ARTICLE: ClassVar[str] = "a"
+
+    def as_dict(self) -> dict:
+        """GAState's fields plus 'strategy_state': the ``EXTRA`` fields as arrays."""
+        extra = {k: np.asarray(getattr(self, k), dtype=t) for k, t in self.EXTRA.items()}
+        return {**super().as_dict(), "strategy_state": extra}
+
+    @classmethod
+    def from_dict(cls, data: dict):
+        """The state of a checkpoint written by ``as_dict``.
+
+        Raises ValueError for a checkpoint of another strategy (or one ``_check`` refuses).
+        """
+        base = GAState.from_dict(data)
+        extra = data.get("strategy_state") or {}
+        if set(extra) != set(cls.EXTRA):
+            what = f"{cls.ARTICLE} {cls.WHAT}"
+            raise ValueError(f"not {what} checkpoint (it lacks the {cls.WHAT} state)")
+        fields = {}
+        for key, dtype in cls.EXTRA.items():
+            value = np.asarray(extra[key], dtype=dtype)
+            fields[key] = int(value) if value.ndim == 0 and dtype is np.int64 else value
+        cls._check(len(base.population), fields)
+        return cls(base.population, base.fitness, base.metrics, **fields)
+
+    @classmethod
+    def _check(cls, n: int, fields: dict) -> None:
+        """Refuse extra arrays that do not fit a population of ``n`` (default: none)."""
+
+
 @dataclass(frozen=True)
-class CMAState(GAState):
+class CMAState(_StrategyState):
     """One generation of CMA-ES (``evolve.cmaes``): a GAState plus what rebuilds pycma.
 
     pycma's object is not data, so the state keeps what recreates it exactly: the stage's
@@ -72,6 +113,9 @@ class CMAState(GAState):
     2-core machine), so about 23 s to resume at generation 1000 of a stage.
     """
 
+    EXTRA: ClassVar[dict[str, type]] = {"mean": np.float64, "seed": np.int64, "history": np.float64}
+    WHAT: ClassVar[str] = "CMA-ES"
+
     mean: np.ndarray | None = None
     """(M, T) start mean in ticks of this stage (the start gait or the last stage's best)."""
     seed: int = 0
@@ -79,36 +123,9 @@ class CMAState(GAState):
     history: np.ndarray | None = None
     """(G, P) fitness of the G generations told in this stage (the last is ``fitness``)."""
 
-    def as_dict(self) -> dict:
-        """GAState's fields plus 'strategy_state': 'mean', 'seed', 'history' arrays."""
-        return {
-            **super().as_dict(),
-            "strategy_state": {
-                "mean": np.asarray(self.mean, dtype=np.float64),
-                "seed": np.asarray(self.seed, dtype=np.int64),
-                "history": np.asarray(self.history, dtype=np.float64),
-            },
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict) -> CMAState:
-        """The state of a checkpoint written by ``as_dict``."""
-        base = GAState.from_dict(data)
-        extra = data.get("strategy_state") or {}
-        if set(extra) != {"mean", "seed", "history"}:
-            raise ValueError("not a CMA-ES checkpoint (it lacks the CMA-ES state)")
-        return cls(
-            base.population,
-            base.fitness,
-            base.metrics,
-            mean=np.asarray(extra["mean"], dtype=np.float64),
-            seed=int(extra["seed"]),
-            history=np.asarray(extra["history"], dtype=np.float64),
-        )
-
 
 @dataclass(frozen=True)
-class NSGAState(GAState):
+class NSGAState(_StrategyState):
     """One generation of NSGA-II (``evolve.nsga2``): a GAState plus each member's
     objective values, non-dominated rank and crowding distance.
 
@@ -117,6 +134,14 @@ class NSGAState(GAState):
     so a checkpoint restores it exactly (no replay).
     """
 
+    EXTRA: ClassVar[dict[str, type]] = {
+        "objectives": np.float64,
+        "rank": np.int64,
+        "crowding": np.float64,
+    }
+    WHAT: ClassVar[str] = "NSGA-II"
+    ARTICLE: ClassVar[str] = "an"
+
     objectives: np.ndarray | None = None
     """(N, n_obj) natural objective values (``objectives.values``); NaN: missing/unusable."""
     rank: np.ndarray | None = None
@@ -124,32 +149,9 @@ class NSGAState(GAState):
     crowding: np.ndarray | None = None
     """(N,) crowding distance within its front (inf at a front's extremes); NaN until told."""
 
-    def as_dict(self) -> dict:
-        """GAState's fields plus 'strategy_state': 'objectives', 'rank', 'crowding'."""
-        return {
-            **super().as_dict(),
-            "strategy_state": {
-                "objectives": np.asarray(self.objectives, dtype=np.float64),
-                "rank": np.asarray(self.rank, dtype=np.int64),
-                "crowding": np.asarray(self.crowding, dtype=np.float64),
-            },
-        }
-
     @classmethod
-    def from_dict(cls, data: dict) -> NSGAState:
-        """The state of a checkpoint written by ``as_dict``.
-
-        Raises ValueError for a checkpoint of another strategy, or arrays whose lengths
-        do not match its population.
-        """
-        base = GAState.from_dict(data)
-        extra = data.get("strategy_state") or {}
-        if set(extra) != {"objectives", "rank", "crowding"}:
-            raise ValueError("not an NSGA-II checkpoint (it lacks the NSGA-II state)")
-        objectives = np.asarray(extra["objectives"], dtype=np.float64)
-        rank = np.asarray(extra["rank"], dtype=np.int64)
-        crowding = np.asarray(extra["crowding"], dtype=np.float64)
-        n = len(base.population)
+    def _check(cls, n: int, fields: dict) -> None:
+        objectives, rank, crowding = fields["objectives"], fields["rank"], fields["crowding"]
         if (
             objectives.ndim != 2
             or len(objectives) != n
@@ -157,11 +159,3 @@ class NSGAState(GAState):
             or (crowding.shape != (n,))
         ):
             raise ValueError(f"NSGA-II state arrays do not match its {n} members")
-        return cls(
-            base.population,
-            base.fitness,
-            base.metrics,
-            objectives=objectives,
-            rank=rank,
-            crowding=crowding,
-        )
