@@ -8,7 +8,7 @@ the thesis' 40): for an evolved gait that is its genome matrix itself.
 Example:
   >>> from evogait.gait import original_gait
   >>> from evogait.sim.scenario import Scenario
-  >>> from evogait.sim.rollout import Simulator
+  >>> from evogait.sim.rollout import Simulates
   >>> with Simulator(1) as sim:
   ...     (scored,) = simulate_and_score(sim, [original_gait()], Scenario(num_cycles=1))
   >>> sorted(scored.metrics)[:3]
@@ -28,7 +28,7 @@ from evogait.gait import Gait
 from evogait.metrics import compute_metrics, cycle_continuity, play_time, speed_m_s
 from evogait.robot import pose
 from evogait.robot.build import build_model
-from evogait.sim.rollout import Simulator
+from evogait.sim.rollout import Simulates
 from evogait.sim.scenario import Scenario
 from evogait.sim.trajectory import Trajectory
 
@@ -100,7 +100,7 @@ class Scored:
 
 
 def simulate_and_score(
-    sim: Simulator,
+    sim: Simulates,
     gaits: Sequence[Gait],
     scenario: Scenario,
     weights: FitnessConfig | None = None,
@@ -118,8 +118,18 @@ def simulate_and_score(
     Returns:
       One Scored per gait, in order.
     """
+    return score_batch(sim.run(list(gaits), scenario), gaits, scenario, weights, num_timestamps)
+
+
+def score_batch(
+    trajs: Sequence[Trajectory],
+    gaits: Sequence[Gait],
+    scenario: Scenario,
+    weights: FitnessConfig | None = None,
+    num_timestamps: int = CONTINUITY_TIMESTAMPS,
+) -> list[Scored]:
+    """Score rollouts of ``gaits`` on ``scenario`` (``simulate_and_score`` after the run)."""
     weights = weights or FitnessConfig()
-    trajs = sim.run(list(gaits), scenario)
     z_fall, penalty = pose.fall_limits(build_model(scenario.robot))
     out = []
     for gait, traj in zip(gaits, trajs, strict=True):

@@ -36,7 +36,8 @@ _backend_option = click.option(
     "--backend",
     type=click.Choice(list(BACKENDS)),
     default=None,
-    help="Evaluation backend (default threads); results are identical on every backend.",
+    help="Evaluation backend (default threads); the CPU backends give identical results, warp "
+    "(MuJoCo Warp, GPU) close ones.",
 )
 _address_option = click.option(
     "--address", default=None, help="Ray cluster address HOST:PORT or 'auto' (--backend ray)."
@@ -212,6 +213,10 @@ def evolve(
         from evogait.evaluate.ray import check_available
 
         check_available(cfg.evaluation.address)
+    if cfg.evaluation.backend == "warp":
+        from evogait.evaluate.warp import check_available as check_warp
+
+        check_warp()
     out = Path(out_dir or f"runs/{cfg.name}-{_time.strftime('%Y%m%d-%H%M%S')}")
     run_dir = create_run(cfg, out, allow_pickle=allow_pickle)
     if robot is not None and robot.file is not None:

@@ -36,8 +36,8 @@ from evogait.robot.file import Overrides
 from evogait.robust.aggregate import RobustConfig, aggregate_fitness, merge_trial_metrics
 from evogait.robust.config import RandomiseConfig
 from evogait.robust.sampler import variants
-from evogait.score import CONTINUITY_TIMESTAMPS, simulate_and_score
-from evogait.sim.rollout import Simulator
+from evogait.score import CONTINUITY_TIMESTAMPS, score_batch, simulate_and_score
+from evogait.sim.rollout import Simulates
 from evogait.sim.scenario import Scenario
 
 DecodeFn = Callable[[np.ndarray], Gait]
@@ -104,7 +104,7 @@ Result = tuple[np.ndarray, list[dict]]
 
 
 def evaluate_genomes(
-    sim: Simulator, spec: EvalSpec, genomes: Sequence[Any] | np.ndarray, mass_kg: float
+    sim: Simulates, spec: EvalSpec, genomes: Sequence[Any] | np.ndarray, mass_kg: float
 ) -> Result:
     """Simulate and score candidates (``spec.gaits``) on a robot of ``mass_kg``.
 
@@ -123,16 +123,13 @@ def evaluate_genomes(
     robots = variants(spec.variant_key, spec.num_trials, spec.ranges, scenario.robot)
     per_trial: list[list[dict]] = []  # [variant][candidate]
     values = np.empty((len(gaits), len(robots)))
-    # A fresh simulator: the variants are new models every generation, and a simulator
-    # keeps data for each model it has run (the thread count never changes a result).
-    with Simulator(sim.num_threads) as trial_sim:
-        for k, robot in enumerate(robots):
-            scored = simulate_and_score(
-                trial_sim, gaits, replace(scenario, robot=robot), spec.fitness,
-                spec.num_timestamps,
-            )  # fmt: skip
-            values[:, k] = [s.fitness for s in scored]
-            per_trial.append([s.metrics for s in scored])
+    trajs = sim.run_variants(gaits, scenario, robots)  # one batch on the GPU
+    for k, robot in enumerate(robots):
+        scored = score_batch(
+            trajs[k], gaits, replace(scenario, robot=robot), spec.fitness, spec.num_timestamps
+        )
+        values[:, k] = [s.fitness for s in scored]
+        per_trial.append([s.metrics for s in scored])
     fell = np.array([[m["fell"] for m in trial] for trial in per_trial], dtype=bool).T
     fitness = aggregate_fitness(values, fell, spec.robust)
     metrics = [

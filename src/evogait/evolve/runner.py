@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from evogait.atomic import atomic_write_json
-from evogait.evaluate import make_evaluator
+from evogait.evaluate import engine_of, make_evaluator
 from evogait.evolve import make_strategy
 from evogait.evolve.checkpoint import CheckpointError, latest_intact, save_checkpoint
 from evogait.evolve.config import ConfigError, RunConfig, with_overrides
@@ -235,6 +235,7 @@ def run_evolution(
         else:
             path, state = found
             _check_state(state, cfg, template, str(path))
+            _check_engine(state, cfg, run_dir)
             history, stage_bests = list(state["history"]), list(state["stage_bests"])
             # Rows the log lacks (a kill between checkpoint and log, a deleted log).
             log.append(log.check_against(history, str(path)))
@@ -251,6 +252,21 @@ def run_evolution(
     return {**log.rows[max(log.rows)], "best_path": str(best)}
 
 
+def _check_engine(state: dict, cfg: RunConfig, run_dir: Path) -> None:
+    """Refuse to continue a run on another physics engine than the one it ran on (the
+    CPU backends and warp give different results; within one engine any backend goes)."""
+    rows = state["history"]
+    if not rows or "backend" not in rows[-1]:
+        return
+    was, now = rows[-1]["backend"], cfg.evaluation.backend
+    if engine_of(was) != engine_of(now):
+        raise RunDirError(
+            f"{run_dir} was evaluated on {engine_of(was)} (backend {was}); resuming it on "
+            f"{engine_of(now)} (backend {now}) would mix results of different physics: "
+            f"resume it with backend {was}" + ("" if was == "warp" else " or another CPU backend")
+        )
+
+
 def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
           progress_fn, allow_pickle) -> None:  # fmt: skip
     """Ask, evaluate, tell, save, log: one generation per turn until the last stage ends."""
@@ -264,7 +280,7 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
     spec = run_eval_spec(cfg, problem)
     ga_state = None if state is None else strategy.state_class.from_dict(state)
     ev = cfg.evaluation
-    evaluator = make_evaluator(ev.backend, ev.workers, ev.address)
+    evaluator = make_evaluator(ev.backend, ev.workers, ev.address, ev.device)
     with evaluator as evaluate:
         while s < len(cfg.stages):
             t0 = time.monotonic()

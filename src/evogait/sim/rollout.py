@@ -98,7 +98,9 @@ class Simulator:
         n = (os.cpu_count() or 1) if num_threads is None else num_threads
         self.num_threads = max(int(n), 1)
         self._pool = mj_rollout.Rollout(nthread=self.num_threads if self.num_threads > 1 else 0)
-        self._datas: dict[int, list[mujoco.MjData]] = {}
+        # id(model) -> (model, its data per thread); the model is held so that its id
+        # cannot be reused by another while the entry exists.
+        self._datas: dict[int, tuple[mujoco.MjModel, list[mujoco.MjData]]] = {}
 
     def __enter__(self) -> Simulator:
         return self
@@ -114,8 +116,8 @@ class Simulator:
     def _data_for(self, model: mujoco.MjModel) -> list[mujoco.MjData]:
         key = id(model)
         if key not in self._datas:
-            self._datas[key] = [mujoco.MjData(model) for _ in range(self.num_threads)]
-        return self._datas[key]
+            self._datas[key] = (model, [mujoco.MjData(model) for _ in range(self.num_threads)])
+        return self._datas[key][1]
 
     def run(self, gaits: Sequence[GaitLike], scenario: Scenario) -> list[Trajectory]:
         """Simulate each gait for ``scenario.num_cycles`` cycles (or ``scenario.duration_s``
@@ -151,6 +153,27 @@ class Simulator:
             for i, traj in zip(idx, trajs, strict=True):
                 out[i] = traj
         return out  # type: ignore[return-value]
+
+    def run_variants(
+        self, gaits: Sequence[GaitLike], scenario: Scenario, robots: Sequence[RobotParams]
+    ) -> list[list[Trajectory]]:
+        """Every gait on every robot of ``robots`` (robust evaluation): [robot][gait].
+
+        The variants are new models on every call, so they run on a simulator of their
+        own, whose data go with it (the thread count never changes a result).
+        """
+        with Simulator(self.num_threads) as sim:
+            return [sim.run(gaits, replace(scenario, robot=robot)) for robot in robots]
+
+
+class Simulates(Protocol):
+    """What evaluation needs of a simulator: ``Simulator`` or ``warp_rollout.WarpSimulator``."""
+
+    def run(self, gaits: Sequence[GaitLike], scenario: Scenario) -> list[Trajectory]: ...
+
+    def run_variants(
+        self, gaits: Sequence[GaitLike], scenario: Scenario, robots: Sequence[RobotParams]
+    ) -> list[list[Trajectory]]: ...
 
 
 def simulate(

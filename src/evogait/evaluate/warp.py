@@ -1,0 +1,61 @@
+"""Warp backend: a generation (times its K robot variants) as one batch of MuJoCo Warp worlds.
+
+Needs the optional dependencies (``pip install "evogait[gpu]"``: ``mujoco-warp`` and
+``warp-lang``); without a GPU it runs on Warp's CPU device, slowly (tests, checks).
+Results are not bit-identical with the CPU backends (float32, Warp's solver); what holds
+instead is measured by ``benchmarks/warp_agreement.py``: fitness ranks and fall
+decisions agree with the CPU backend, and a run is deterministic on one device.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from evogait.errors import SetupError
+from evogait.evaluate.base import EvalSpec, Result, evaluate_genomes
+
+
+class WarpUnavailableError(SetupError, ImportError):
+    """MuJoCo Warp is not installed (or does not load); one-line message."""
+
+
+def check_available() -> None:
+    """Fail fast (one line) if MuJoCo Warp cannot be imported."""
+    try:
+        import warp
+
+        warp.config.log_level = warp.LOG_ERROR  # no banner, no module log, no CUDA warning
+        import mujoco_warp  # noqa: F401
+    except Exception as exc:  # ImportError, or a broken native library
+        raise WarpUnavailableError(
+            f'the warp backend needs MuJoCo Warp: pip install "evogait[gpu]" ({exc})'
+        ) from None
+
+
+class WarpEvaluator:
+    """All genomes of a generation, on all their variants, in one batch of Warp worlds."""
+
+    backend = "warp"
+
+    def __init__(self, num_workers: int = 1, device: str | None = None):
+        """Args:
+        num_workers: unused (one device runs the whole batch); kept for the interface.
+        device: Warp device ("cpu", "cuda:0"); None: the first GPU, else the CPU.
+        """
+        check_available()
+        from evogait.sim.warp_rollout import WarpSimulator
+
+        self.num_workers = num_workers
+        self.sim = WarpSimulator(device)
+
+    def __call__(self, spec: EvalSpec, genomes: np.ndarray, mass_kg: float) -> Result:
+        return evaluate_genomes(self.sim, spec, genomes, mass_kg)
+
+    def close(self) -> None:
+        self.sim.close()
+
+    def __enter__(self) -> WarpEvaluator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
