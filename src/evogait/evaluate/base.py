@@ -3,13 +3,15 @@
 A backend receives whole candidates (genomes with a picklable ``decode_fn``, or gaits)
 and returns their fitness and metrics; the thesis' own fix for its lab (send the
 controller once, not per timestep). Evaluation is deterministic and each rollout
-independent, so every backend and worker count gives bit-identical results. Nothing
-here knows the search: a problem (``evogait.evolve.problem``) supplies ``decode_fn``.
+independent, so every CPU backend and worker count gives bit-identical results (the
+warp backend: close ones, the same on one device). Nothing here knows the search: a
+problem (``evogait.evolve.problem``) supplies ``decode_fn``.
 
 With ``robust.trials`` K > 0 and a ``variant_key``, each candidate is played on the K
 random variants of the robot that key draws (``robust.sampler.variants``; the same K for
 every candidate and batch) and its fitness is their aggregate
-(``robust.aggregate.aggregate_fitness``); a worker's batch is simulated once per variant.
+(``robust.aggregate.aggregate_fitness``); the simulator's ``run_variants`` plays the
+batch on every variant (on the CPU once per variant, on warp as one batch).
 
 Example:
   >>> from evogait.evaluate import make_evaluator

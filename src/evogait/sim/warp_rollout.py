@@ -432,10 +432,10 @@ class WarpSimulator:
         status = a["status"].numpy()
         nrec = a["nrec"].numpy()
         steps_run = a["steps_run"].numpy()
-        rec = a["rec"].numpy().astype(float)
+        rec = a["rec"].numpy()  # float32: a big batch's rows would double as float64
         return [
             _trajectory(
-                rec[i, : nrec[i]],
+                rec[i, : nrec[i]].astype(float),
                 targets[i][: nrec[i]],
                 layout,
                 replace(sc, robot=w.params),
@@ -460,6 +460,7 @@ def _reset(a: dict, d: mjw.Data, qpos0: np.ndarray, qvel0: np.ndarray, qidx: np.
     d.qvel.assign(qvel0.astype(np.float32))
     d.qacc_warmstart.zero_()
     d.time.zero_()
+    d.overflow.zero_()
 
 
 def _tick_rows(sent: GoalSchedule, t_gait: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -469,8 +470,8 @@ def _tick_rows(sent: GoalSchedule, t_gait: np.ndarray) -> tuple[np.ndarray, np.n
         n = len(t_gait)
         return np.arange(n), np.arange(n, dtype=np.int32)
     k = np.floor((t_gait - sent.latency_s) / sent.step_s + 1e-9).astype(np.int64)
-    _, first, row = np.unique(k, return_index=True, return_inverse=True)
-    return first, row.astype(np.int32)
+    new = np.diff(k, prepend=k[0] - 1) != 0  # k never decreases along the steps
+    return np.flatnonzero(new), (np.cumsum(new) - 1).astype(np.int32)
 
 
 def _structure(model: mujoco.MjModel) -> tuple:
