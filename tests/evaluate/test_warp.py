@@ -27,7 +27,7 @@ from evogait.gait import load_gait_file, original_gait
 from evogait.robot.params import RobotParams
 from evogait.robust.config import RandomiseConfig
 from evogait.robust.sampler import variants
-from evogait.sim.rollout import MAX_HEIGHT_M
+from evogait.sim.rollout import MAX_HEIGHT_M, Simulator
 from evogait.sim.scenario import Scenario
 from evogait.sim.warp_rollout import WarpSimulator  # the dev install has the gpu extra
 
@@ -129,6 +129,26 @@ def test_each_world_plays_its_own_variant_whatever_shares_its_batch():
         np.testing.assert_array_equal(together[k][0].qpos, alone.qpos)
     ends = {float(t[0].p_pos[-1, 0]) for t in together}
     assert len(ends) == len(robots)  # they are different robots
+
+
+@pytest.mark.parametrize(
+    "servo",
+    [
+        {"moving_speed": 10},  # 0.12 rad/s: the command ramps toward each goal, lagging
+        {"control_period_s": 0.0, "latency_s": 0.005, "quantise_goals": False},  # continuous
+    ],
+)
+def test_the_goal_chain_matches_the_cpu_one(servo):
+    gait = original_gait()
+    base = RobotParams(mass_kg=1.7)
+    sc = Scenario(robot=replace(base, servo=replace(base.servo, **servo)), duration_s=2.0)
+    (w,) = WarpSimulator("cpu").run([gait], sc)
+    with Simulator(1) as sim:
+        (c,) = sim.run([gait], sc)
+    assert w.num_samples == c.num_samples and not w.unstable
+    np.testing.assert_array_equal(w.target, c.target)
+    assert np.abs(w.qpos - c.qpos).max() < 0.01  # rad; a wrong goal or ramp is ~0.1-1
+    assert np.abs(w.p_pos - c.p_pos).max() < 0.002
 
 
 def test_a_thrown_robot_is_flagged_as_on_the_cpu():

@@ -14,6 +14,7 @@ from __future__ import annotations
 import errno
 import re
 import sys
+import warnings
 
 import click
 
@@ -70,9 +71,15 @@ for _command in (
     cli.add_command(_command)
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A library warning as the command's own: one stderr line ``evogait: warning: ...``."""
+    click.echo(f"evogait: warning: {message}", err=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: runs the CLI and returns its exit status (0, 2 bad input, 130 Ctrl-C)."""
     args = sys.argv[1:] if argv is None else argv
+    warnings.showwarning = _one_line_warning
     try:
         code = cli.main(args=args or ["--help"], prog_name="evogait", standalone_mode=False)
     except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C outside a run, playback
