@@ -176,3 +176,16 @@ def test_without_mujoco_warp_the_backend_is_one_line_and_exit_2(tmp_path):
     lines = [x for x in r.stderr.splitlines() if x.strip()]
     assert len(lines) == 1 and 'pip install "evogait[gpu]"' in lines[0], r.stderr
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.filterwarnings("ignore:warp. no GPU found")  # the default device, here the CPU
+def test_robustness_plays_every_variant_in_one_warp_batch():
+    from evogait.robust import robustness
+
+    base = RobotParams(mass_kg=1.7)
+    kw = {"num_cycles": 1, "sensitivity_steps": 0}
+    cpu = robustness(original_gait(), 4, base, seed=2, **kw)
+    warp = robustness(original_gait(), 4, base, seed=2, backend="warp", **kw)
+    assert warp["survived"] == cpu["survived"]
+    for a, b in zip(cpu["per_trial"], warp["per_trial"], strict=True):
+        assert a["survived"] == b["survived"] and abs(a["dx_m"] - b["dx_m"]) < 0.02

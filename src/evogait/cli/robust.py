@@ -42,10 +42,17 @@ def _progress(done: int, total: int, what: str) -> None:
 )
 @workers_option
 @servo_option
+@click.option(
+    "--backend",
+    type=click.Choice(["threads", "warp"]),
+    default="threads",
+    show_default=True,
+    help="threads (CPU MuJoCo) or warp (every rollout in one MuJoCo Warp batch, on a GPU).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 def robustness(
     gait_spec, trials, robot, mass, preset_name, ranges_file, seed, num_cycles,
-    sensitivity_steps, workers, servo, as_json,
+    sensitivity_steps, workers, servo, backend, as_json,
 ) -> None:  # fmt: skip
     """Survival and speed of GAIT (built-in name or file) over randomised physics.
 
@@ -68,6 +75,7 @@ def robustness(
         sensitivity_steps=sensitivity_steps,
         num_workers=workers,
         progress_fn=_progress,
+        backend=backend,
     )
     result = {"gait": gait_spec, **result}
     if as_json:

@@ -9,8 +9,6 @@ decisions agree with the CPU backend, and a run is deterministic on one device.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from evogait.errors import SetupError
@@ -49,12 +47,6 @@ class WarpEvaluator:
 
         self.num_workers = num_workers
         self.sim = WarpSimulator(device)
-        if device is None and not self.sim.device.is_cuda:
-            warnings.warn(
-                "warp backend: no GPU found, running on Warp's CPU device (many times "
-                "slower than the threads backend; for checks only)",
-                stacklevel=2,
-            )
 
     def __call__(self, spec: EvalSpec, genomes: np.ndarray, mass_kg: float) -> Result:
         return evaluate_genomes(self.sim, spec, genomes, mass_kg)

@@ -4,13 +4,16 @@
 (seed, 0, 0)) and on a one-at-a-time sweep of each parameter, every rollout through
 ``score.simulate_and_score``. Variants differ in their model, so each is its own
 one-gait simulation; they run on a thread pool (MuJoCo's rollout leaves the GIL), and
-results are gathered in trial order, so the thread count never changes a number.
+results are gathered in trial order, so the thread count never changes a number. With
+``backend="warp"`` all of them are one batch of MuJoCo Warp worlds (a GPU's use case:
+thousands of variants at once).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -22,7 +25,7 @@ from evogait.robot.params import RobotParams
 from evogait.robust.config import PARAMETERS, RandomiseConfig
 from evogait.robust.sampler import apply, draws, nominal
 from evogait.robust.stats import quantiles, wilson_interval
-from evogait.score import simulate_and_score
+from evogait.score import score_batch, simulate_and_score
 from evogait.sim.config import MAX_SIMULATED_S
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
@@ -42,7 +45,10 @@ def outcome(gait: Gait, params: RobotParams, num_cycles: int) -> dict[str, Any]:
     """
     with Simulator(1) as sim:
         (scored,) = simulate_and_score(sim, [gait], Scenario(robot=params, num_cycles=num_cycles))
-    m = scored.metrics
+    return _outcome_of(scored.metrics)
+
+
+def _outcome_of(m: dict[str, Any]) -> dict[str, Any]:
     return {
         "survived": not (m["fell"] or m["unstable"]),
         "dx_m": m["dx_m"],
@@ -90,6 +96,7 @@ def robustness(
     sensitivity_steps: int = 5,
     num_workers: int | None = None,
     progress_fn: ProgressFn | None = None,
+    backend: str = "threads",
 ) -> dict[str, Any]:
     """Play ``gait`` on ``trials`` random variants of ``base`` and on a one-at-a-time sweep.
 
@@ -102,7 +109,9 @@ def robustness(
       num_cycles: gait cycles per rollout.
       sensitivity_steps: points per range in the sweep (0: no sweep).
       num_workers: threads (None: one per CPU core); never changes a result.
-      progress_fn: told after each rollout.
+      progress_fn: told after each rollout (on warp: once, when the batch is done).
+      backend: "threads" (CPU MuJoCo) or "warp" (every rollout of the test as one batch
+        of MuJoCo Warp worlds: close to, not the same as, the CPU numbers).
 
     Returns:
       A JSON-ready dict: 'trials', 'survived', 'success_rate', 'success_ci95' (Wilson),
@@ -131,7 +140,10 @@ def robustness(
         (f"trial {t}", apply(base, v)) for t, v in enumerate(trial_values)
     ]
     jobs += [(f"{n} = {v:g}", apply(base, {n: v})) for n, vals in sweep.items() for v in vals]
-    results = _run_all(gait, jobs, num_cycles, num_workers, progress_fn)
+    if backend not in ("threads", "warp"):
+        raise InputError(f"`backend` must be threads or warp, got {backend!r}")
+    run = _run_warp if backend == "warp" else _run_all
+    results = run(gait, jobs, num_cycles, num_workers, progress_fn)
     nominal_out, trial_out = results[0], results[1 : 1 + trials]
     rest = iter(results[1 + trials :])
     sensitivity = {}
@@ -180,4 +192,30 @@ def _run_all(
             out.append(result)
             if progress_fn is not None:
                 progress_fn(len(out), len(jobs), label)
+    return out
+
+
+def _run_warp(
+    gait: Gait,
+    jobs: list[tuple[str, RobotParams]],
+    num_cycles: int,
+    num_workers: int | None,
+    progress_fn: ProgressFn | None,
+) -> list[dict[str, Any]]:
+    """``outcome`` of each job, all of them one batch of Warp worlds (``num_workers``
+    unused)."""
+    from evogait.evaluate.warp import check_available
+
+    check_available()
+    from evogait.sim.warp_rollout import WarpSimulator
+
+    robots = [params for _, params in jobs]
+    sc = Scenario(robot=robots[0], num_cycles=num_cycles)
+    trajs = WarpSimulator().run_variants([gait], sc, robots)
+    out = []
+    for robot, (traj,) in zip(robots, trajs, strict=True):
+        (scored,) = score_batch([traj], [gait], replace(sc, robot=robot))
+        out.append(_outcome_of(scored.metrics))
+    if progress_fn is not None:
+        progress_fn(len(jobs), len(jobs), jobs[-1][0])
     return out

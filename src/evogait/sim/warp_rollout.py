@@ -30,6 +30,7 @@ With ``opt.deterministic`` on, a batch gives the same result every time on one d
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -57,12 +58,14 @@ from evogait.sim.trajectory import Trajectory
 
 wp.config.log_level = wp.LOG_ERROR  # before Warp initialises: no banner, no module log
 
-NCONMAX = 64
-"""Contacts per world (``put_data``): a walking robot has at most 8 sole contacts plus
-a few between links; a robot lying on the floor may run out, which only matters after
-its fall (an overflow before the fall is scored as unstable physics)."""
-NJMAX = 256
-"""Constraint rows per world: 18 frictionloss rows, joint limits, 4 rows per contact."""
+NCONMAX = 32
+"""Contacts per world (``put_data``; Warp pools them: nworld x NCONMAX in all). 16 robots
+falling and lying on the floor at 1.7 kg had at most 62 contacts together on Warp (8 per
+robot on CPU MuJoCo); an interpenetrating first pose has far more, and an overflow
+before a fall is scored as unstable physics."""
+NJMAX = 128
+"""Constraint rows per world: 18 frictionloss rows, joint limits, 4 rows per contact
+(at most 46 in those 16 falls; 50 on CPU MuJoCo). Fewer rows: a faster dense solver."""
 IGNORED_FIELDS = frozenset({"dof_length"})
 """Model fields a variant changes that Warp cannot batch and never reads (sleeping only)."""
 
@@ -277,6 +280,12 @@ class WarpSimulator:
         """
         self.device = wp.get_device(device) if device else wp.get_preferred_device()
         self.capture = capture
+        if device is None and not self.device.is_cuda:
+            warnings.warn(
+                "warp: no GPU found, running on Warp's CPU device (several times slower than "
+                "the threads backend; for checks only)",
+                stacklevel=2,
+            )
 
     def close(self) -> None:
         pass
