@@ -52,7 +52,9 @@ def check_rates(row: dict, candidates: int, trials: int, full_steps: int) -> Non
     assert close(row["evals_per_s"], rollouts / row["wall_s"])
     assert close(row["steps_per_s"], row["sim_steps"] / row["wall_s"])
     # every rollout runs at least its settle phase, and at most the whole cycle
-    assert row["evals_per_s"] * 100 <= row["steps_per_s"] <= row["evals_per_s"] * full_steps
+    # Steps per rollout: at most its full length (equal when none fell; float rounding).
+    per = row["steps_per_s"] / row["evals_per_s"]
+    assert 100 <= per <= full_steps * (1 + 1e-9)
     assert 0 <= row["num_fell"] <= rollouts
 
 

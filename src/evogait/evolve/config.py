@@ -437,7 +437,8 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     (before CMA-ES) gets its defaults, which that strategy never reads; likewise any
     other strategy's ``[search]`` without ``nsga2`` (before NSGA-II). One without
     ``period`` (before the period gene) gets a fixed period and the oscillator defaults,
-    which a matrix run never reads. A ``[fitness]`` without ``heading`` weighs it 0.
+    which a matrix run never reads. A ``[fitness]`` without ``heading`` weighs it 0; an
+    ``[evaluation]`` without ``device`` (before the warp backend) gets none.
     The run's digest stays that of the file as written (``rundir.config_sha256`` of the
     raw mapping).
     """
@@ -473,6 +474,10 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     ranges = out.get("randomise")
     if isinstance(ranges, Mapping):
         out["randomise"] = {**{k: list(v) for k, v in ADDED_RANGES.items()}, **ranges}
+    ev = out.get("evaluation")
+    if isinstance(ev, Mapping) and "device" not in ev:
+        # Runs before the warp backend ran on the CPU: no Warp device.
+        out["evaluation"] = {**ev, "device": None}
     if "robust" not in out:
         out["robust"] = OFF_SECTIONS["robust"]().model_dump(mode="json")
         if "randomise" not in out:
