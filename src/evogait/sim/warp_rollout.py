@@ -328,50 +328,17 @@ class WarpSimulator:
         nworld = len(worlds)
         uniq = list(dict.fromkeys(w.params for w in worlds))
         host = [models[p] for p in uniq]
-        index = np.array([uniq.index(w.params) for w in worlds])
+        where = {p: k for k, p in enumerate(uniq)}
+        index = np.array([where[w.params] for w in worlds])
         mjm = host[0]
-        robot = sc.robot.spec
         dt = float(mjm.opt.timestep)
         settle = int(round(sc.settle_s / dt))
         every = int(round(sc.record_dt / dt))
         chunk = int(round(sc.chunk_s / dt))
-        periods = np.array([float(w.gait.period_s) for w in worlds])
-        if sc.duration_s is None:
-            gait_steps = np.round(sc.num_cycles * periods / dt).astype(int)
-        else:
-            gait_steps = np.full(nworld, int(round(sc.duration_s / dt)))
-        total = settle + gait_steps + 1
-        layout = _SensorLayout(mjm, robot)
-        nservo = robot.num_servos
-
-        # Host: first states, goals per controller tick, the raw targets at the samples.
-        qpos0 = np.empty((nworld, mjm.nq))
-        qvel0 = np.empty((nworld, mjm.nv))
-        data = {k: mujoco.MjData(m) for k, m in enumerate(host)}
-        for k, params in enumerate(uniq):
-            ids = np.flatnonzero(index == k)
-            states = initial_states(host[k], [worlds[i].gait for i in ids], robot, params)
-            for i, state in zip(ids, states, strict=True):
-                mujoco.mj_setState(host[k], data[k], state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-                qpos0[i], qvel0[i] = data[k].qpos, data[k].qvel
-        qidx = pose.qpos_index(mjm, robot)
-        tables, rows = [], np.zeros((nworld, int(total.max())), dtype=np.int32)
-        targets = []
-        for i, w in enumerate(worlds):
-            steps = np.arange(total[i])
-            t_gait = (steps - settle) * dt
-            sent = GoalSchedule(w.gait, w.params, -settle * dt, gait_steps[i] * dt)
-            first, row = _tick_rows(sent, t_gait)
-            tables.append(sent.goals(t_gait[first]))
-            rows[i, : total[i]] = row
-            rec_steps = steps[settle::every]
-            targets.append(w.gait.joint_targets(np.maximum((rec_steps - settle) * dt, 0.0)))
-        table = np.zeros((nworld, max(len(t) for t in tables), nservo))
-        for i, t in enumerate(tables):
-            table[i, : len(t)] = t
-        speed = np.array([w.params.servo.speed_limit_rad_s for w in worlds], dtype=float)
-        vstep = np.where(np.isfinite(speed), speed * dt, np.inf)
-        z_fall = np.array([pose.fall_limits(models[w.params], robot)[0] for w in worlds])
+        layout = _SensorLayout(mjm, sc.robot.spec)
+        nservo = sc.robot.spec.num_servos
+        h = _host_inputs(worlds, host, index, models, sc, settle, every)
+        total, qpos0, qvel0, qidx = h.total, h.qpos0, h.qvel0, h.qidx
         max_rec = int((total.max() - 1 - settle) // every + 1)
 
         # Device.
@@ -382,11 +349,11 @@ class WarpSimulator:
         arr = {
             "step": wp.zeros(1, dtype=wp.int32),
             "total": wp.array(total.astype(np.int32), dtype=wp.int32),
-            "row": wp.array(rows, dtype=wp.int32),
-            "table": wp.array(table, dtype=wp.float64),
-            "vstep": wp.array(vstep, dtype=wp.float64),
+            "row": wp.array(h.rows, dtype=wp.int32),
+            "table": wp.array(h.table, dtype=wp.float64),
+            "vstep": wp.array(h.vstep, dtype=wp.float64),
             "cmd": wp.array(qpos0[:, qidx], dtype=wp.float64),
-            "z_fall": wp.array(z_fall.astype(np.float32), dtype=wp.float32),
+            "z_fall": wp.array(h.z_fall.astype(np.float32), dtype=wp.float32),
             "p_prev": wp.zeros(nworld, dtype=wp.vec3),
             "status": wp.zeros(nworld, dtype=wp.int32),
             "fell": wp.zeros(nworld, dtype=wp.int32),
@@ -445,7 +412,7 @@ class WarpSimulator:
         return [
             _trajectory(
                 rec[i, : nrec[i]].astype(float),
-                targets[i][: nrec[i]],
+                h.targets[i][: nrec[i]],
                 layout,
                 replace(sc, robot=w.params),
                 w.gait,
@@ -454,10 +421,74 @@ class WarpSimulator:
                 _ERRORS.get(int(status[i])),
                 every * dt,
                 int(steps_run[i]),
-                float(gait_steps[i] * dt),
+                float(h.gait_steps[i] * dt),
             )
             for i, w in enumerate(worlds)
         ]
+
+
+@dataclasses.dataclass
+class _HostInputs:
+    """What the host computes once per batch before the device runs it."""
+
+    gait_steps: np.ndarray  # (nworld,) physics steps of each gait's play
+    total: np.ndarray  # (nworld,) steps in all: settle, play, one to record the end
+    qpos0: np.ndarray  # (nworld, nq) first state: the gait's first pose on the floor
+    qvel0: np.ndarray  # (nworld, nv)
+    qidx: np.ndarray  # qpos address of each servo joint
+    table: np.ndarray  # (nworld, ticks, nservo) goal of each controller tick in rad
+    rows: np.ndarray  # (nworld, max total) the tick row each physics step acts on
+    vstep: np.ndarray  # (nworld,) moving-speed limit per step in rad (inf: none)
+    z_fall: np.ndarray  # (nworld,) fall height of P in m
+    targets: list[np.ndarray]  # per world: the raw gait targets at the recorded samples
+
+
+def _host_inputs(worlds, host, index, models, sc: Scenario, settle: int, every: int):
+    """First states, goals per controller tick, and raw targets at the samples."""
+    nworld, mjm, robot = len(worlds), host[0], sc.robot.spec
+    dt = float(mjm.opt.timestep)
+    periods = np.array([float(w.gait.period_s) for w in worlds])
+    if sc.duration_s is None:
+        gait_steps = np.round(sc.num_cycles * periods / dt).astype(int)
+    else:
+        gait_steps = np.full(nworld, int(round(sc.duration_s / dt)))
+    total = settle + gait_steps + 1
+    qpos0 = np.empty((nworld, mjm.nq))
+    qvel0 = np.empty((nworld, mjm.nv))
+    for k, params in enumerate(dict.fromkeys(w.params for w in worlds)):
+        ids = np.flatnonzero(index == k)
+        data = mujoco.MjData(host[k])
+        states = initial_states(host[k], [worlds[i].gait for i in ids], robot, params)
+        for i, state in zip(ids, states, strict=True):
+            mujoco.mj_setState(host[k], data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            qpos0[i], qvel0[i] = data.qpos, data.qvel
+    tables, rows = [], np.zeros((nworld, int(total.max())), dtype=np.int32)
+    targets = []
+    for i, w in enumerate(worlds):
+        steps = np.arange(total[i])
+        t_gait = (steps - settle) * dt
+        sent = GoalSchedule(w.gait, w.params, -settle * dt, gait_steps[i] * dt)
+        first, row = _tick_rows(sent, t_gait)
+        tables.append(sent.goals(t_gait[first]))
+        rows[i, : total[i]] = row
+        rec_steps = steps[settle::every]
+        targets.append(w.gait.joint_targets(np.maximum((rec_steps - settle) * dt, 0.0)))
+    table = np.zeros((nworld, max(len(t) for t in tables), robot.num_servos))
+    for i, t in enumerate(tables):
+        table[i, : len(t)] = t
+    speed = np.array([w.params.servo.speed_limit_rad_s for w in worlds], dtype=float)
+    return _HostInputs(
+        gait_steps=gait_steps,
+        total=total,
+        qpos0=qpos0,
+        qvel0=qvel0,
+        qidx=pose.qpos_index(mjm, robot),
+        table=table,
+        rows=rows,
+        vstep=np.where(np.isfinite(speed), speed * dt, np.inf),
+        z_fall=np.array([pose.fall_limits(models[w.params], robot)[0] for w in worlds]),
+        targets=targets,
+    )
 
 
 def _reset(a: dict, d: mjw.Data, qpos0: np.ndarray, qvel0: np.ndarray, qidx: np.ndarray) -> None:
