@@ -14,10 +14,12 @@ candidate in one batch, their per-rollout fitness against the CPU backend's (fal
 number per candidate, as robust metrics keep only each candidate's fall rate).
 
 Prints one line per mass (and one for the robust check), then PASS or FAIL; exit status
-1 on FAIL. ``--json`` prints the numbers as one object.
+1 on FAIL. ``--json`` prints the numbers as one object. ``--noise-floor`` instead
+compares the CPU backend with itself on a floor friction changed by 1e-4: what chaos
+alone does to the same figures.
 
 Run: python benchmarks/warp_agreement.py [--population 64] [--cycles 5] [--trials 4]
-     [--device cpu|cuda:0] [--workers 2] [--json]
+     [--device cpu|cuda:0] [--workers 2] [--noise-floor] [--json]
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ from eval_throughput import population
 from scipy.stats import spearmanr
 
 from evogait.evaluate import make_evaluator
+from evogait.score import simulate_and_score
+from evogait.sim.rollout import Simulator
 
 SPEARMAN_MIN = 0.95
 FALLS_MIN = 0.95
@@ -77,6 +81,22 @@ def compare(cpu: tuple, warp: tuple, again: tuple, key: str = "fitness") -> dict
     }
 
 
+def cpu_noise_floor(spec, genomes, mass_kg: float, workers: int) -> dict:
+    """The CPU backend against itself with the floor friction changed by 1e-4 (relative):
+    how much a physically meaningless change moves ranks and falls (the walk is chaotic).
+    """
+    gaits, sc = spec.gaits(genomes), spec.scenario(mass_kg)
+    bumped = replace(sc, robot=replace(sc.robot, floor_friction=sc.robot.floor_friction * 1.0001))
+    out = []
+    with Simulator(workers) as sim:
+        for scenario in (sc, bumped):
+            scored = simulate_and_score(sim, gaits, scenario, spec.fitness, spec.num_timestamps)
+            out.append((np.array([x.fitness for x in scored]), [x.metrics for x in scored]))
+    row = compare(out[0], out[1], out[1])
+    del row["deterministic"]
+    return {"mass_kg": mass_kg, **row}
+
+
 def measure(spec, genomes, mass_kg: float, device: str | None, workers: int, key="fitness"):
     with make_evaluator("threads", workers) as cpu:
         t0 = time.perf_counter()
@@ -110,11 +130,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=0, help="K variants for the robust check")
     ap.add_argument("--device", default=None, help="Warp device (default: the first GPU)")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--noise-floor",
+        action="store_true",
+        help="only the CPU against itself with the friction changed by 1e-4 (no warp)",
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     spec, genomes = candidates(args.population)
     spec = replace(spec, num_cycles=args.cycles)
     rows = {}
+    if args.noise_floor:
+        for mass in (0.58, 1.7):
+            rows[f"cpu_noise_floor_{mass}"] = r = cpu_noise_floor(spec, genomes, mass, args.workers)
+            if not args.json:
+                print(
+                    f"{mass} kg, CPU vs CPU with friction x1.0001 ({r['n']} rollouts): Spearman "
+                    f"{r['spearman']:.4f} | falls agree {r['falls_agree']:.1%} (fell "
+                    f"{r['fell_cpu']}, {r['fell_warp']}) | |dF| median/max "
+                    f"{r['median_abs_diff']:.4f}/{r['max_abs_diff']:.4f}",
+                    flush=True,
+                )
+        if args.json:
+            print(json.dumps({"population": args.population, "cycles": args.cycles, **rows}))
+        return 0
     for mass in (0.58, 1.7):
         rows[f"nominal_{mass}"] = row = measure(spec, genomes, mass, args.device, args.workers)
         if not args.json:
