@@ -31,7 +31,7 @@ import time
 from dataclasses import replace
 
 import numpy as np
-from eval_throughput import population
+from eval_throughput import population, robust_spec
 from scipy.stats import spearmanr
 
 from evogait.evaluate import make_evaluator
@@ -159,10 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         if not args.json:
             print(_line(f"{mass} kg", row), flush=True)
     if args.trials:
-        robust = replace(
-            spec, robust=spec.robust.model_copy(update={"trials": args.trials}),
-            variant_key=(0, 0, 0),
-        )  # fmt: skip
+        robust = robust_spec(spec, args.trials)
         n = max(2, args.population // args.trials)  # as many worlds as the nominal batch
         row = measure(robust, genomes[:n], 1.7, args.device, args.workers, "trial_fitness")
         rows[f"robust_k{args.trials}_1.7"] = row

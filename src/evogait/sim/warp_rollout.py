@@ -190,27 +190,16 @@ def _batchable() -> tuple[set[str], set[str]]:
     return names(mjw.Model), names(mjw.Option)
 
 
-def _differing(models: list[mujoco.MjModel], names: set[str], opt: bool) -> list[str]:
-    """Fields among ``names`` whose host value differs between ``models``."""
+def _differing(models: list[mujoco.MjModel], opt: bool = False) -> list[str]:
+    """Names of the host arrays (of ``opt`` with ``opt``) whose value differs between
+    ``models``."""
+    objs = [m.opt if opt else m for m in models]
     out = []
-    for name in sorted(names):
-        values = [getattr(m.opt if opt else m, name, None) for m in models]
-        if values[0] is None:
-            continue
-        first = np.asarray(values[0])
-        if any(not np.array_equal(first, np.asarray(v)) for v in values[1:]):
-            out.append(name)
-    return out
-
-
-def _model_fields(models: list[mujoco.MjModel]) -> list[str]:
-    """Every MjModel array that differs between ``models``."""
-    out = []
-    for name in dir(models[0]):
-        first = getattr(models[0], name, None)
-        if not isinstance(first, np.ndarray):
-            continue
-        if any(not np.array_equal(first, getattr(m, name)) for m in models[1:]):
+    for name in dir(objs[0]):
+        first = getattr(objs[0], name, None)
+        if isinstance(first, np.ndarray) and any(
+            not np.array_equal(first, np.asarray(getattr(o, name))) for o in objs[1:]
+        ):
             out.append(name)
     return out
 
@@ -223,17 +212,13 @@ def put_batched_model(models: list[mujoco.MjModel], index: np.ndarray) -> mjw.Mo
     (``IGNORED_FIELDS``), else this raises ValueError naming it.
     """
     model_names, opt_names = _batchable()
-    fields = _differing(models, model_names, opt=False) if len(models) > 1 else []
-    opts = _differing(models, opt_names, opt=True) if len(models) > 1 else []
-    if len(models) > 1:
-        warp_fields = {f.name for f in dataclasses.fields(mjw.Model)}
-        fixed = [
-            name
-            for name in _model_fields(models)
-            if name in warp_fields and name not in model_names and name not in IGNORED_FIELDS
-        ]
-        if fixed:
-            raise ValueError(f"robot variants differ in fields Warp cannot batch: {fixed}")
+    differ = _differing(models) if len(models) > 1 else []
+    opts = [n for n in _differing(models, opt=True) if n in opt_names] if len(models) > 1 else []
+    fields = [n for n in differ if n in model_names]
+    warp_fields = {f.name for f in dataclasses.fields(mjw.Model)}
+    fixed = [n for n in differ if n in warp_fields - model_names - IGNORED_FIELDS]
+    if fixed:
+        raise ValueError(f"robot variants differ in fields Warp cannot batch: {fixed}")
     nworld = len(index)
     m = mjw.put_model(models[0], batch_sizes={f: nworld for f in fields})
     for name in fields:
@@ -344,15 +329,13 @@ class WarpSimulator:
         # Device.
         m = put_batched_model(host, index)
         d = mjw.put_data(mjm, mujoco.MjData(mjm), nworld=nworld, nconmax=NCONMAX, njmax=NJMAX)
-        d.qpos.assign(qpos0.astype(np.float32))
-        d.qvel.assign(qvel0.astype(np.float32))
-        arr = {
+        a = {
             "step": wp.zeros(1, dtype=wp.int32),
             "total": wp.array(total.astype(np.int32), dtype=wp.int32),
             "row": wp.array(h.rows, dtype=wp.int32),
             "table": wp.array(h.table, dtype=wp.float64),
             "vstep": wp.array(h.vstep, dtype=wp.float64),
-            "cmd": wp.array(qpos0[:, qidx], dtype=wp.float64),
+            "cmd": wp.zeros((nworld, nservo), dtype=wp.float64),
             "z_fall": wp.array(h.z_fall.astype(np.float32), dtype=wp.float32),
             "p_prev": wp.zeros(nworld, dtype=wp.vec3),
             "status": wp.zeros(nworld, dtype=wp.int32),
@@ -362,7 +345,7 @@ class WarpSimulator:
             "nrec": wp.zeros(nworld, dtype=wp.int32),
             "rec": wp.zeros((nworld, max_rec, mjm.nsensordata), dtype=wp.float32),
         }
-        a = arr
+        _reset(a, d, qpos0, qvel0, qidx)  # the first state
 
         def one_step() -> None:
             wp.launch(
@@ -492,7 +475,8 @@ def _host_inputs(worlds, host, index, models, sc: Scenario, settle: int, every: 
 
 
 def _reset(a: dict, d: mjw.Data, qpos0: np.ndarray, qvel0: np.ndarray, qidx: np.ndarray) -> None:
-    """Back to the first state after the warm-up step that compiled the kernels."""
+    """The first state: before the run, and again after the warm-up step that compiled
+    the kernels for the capture."""
     for name in ("step", "p_prev", "status", "fell", "done", "steps_run", "nrec"):
         a[name].zero_()
     a["cmd"].assign(qpos0[:, qidx])
