@@ -189,3 +189,14 @@ def test_robustness_plays_every_variant_in_one_warp_batch():
     assert warp["survived"] == cpu["survived"]
     for a, b in zip(cpu["per_trial"], warp["per_trial"], strict=True):
         assert a["survived"] == b["survived"] and abs(a["dx_m"] - b["dx_m"]) < 0.02
+
+
+def test_a_device_this_machine_lacks_is_one_line_and_exit_2(tmp_path):
+    (tmp_path / "c.toml").write_text('[evaluation]\nbackend = "warp"\ndevice = "cuda:9"\n')
+    cmd = [sys.executable, "-m", "evogait.cli", "evolve", str(tmp_path / "c.toml")]
+    r = subprocess.run([*cmd, "--out", str(tmp_path / "r")], capture_output=True, text=True,
+                       timeout=120)  # fmt: skip
+    lines = [x for x in r.stderr.splitlines() if x.strip() and "CUDA warning" not in x]
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert "warp device cuda:9 is not on this machine" in lines[0]
+    assert not (tmp_path / "r").exists()

@@ -216,7 +216,7 @@ def evolve(
     if cfg.evaluation.backend == "warp":
         from evogait.evaluate.warp import check_available as check_warp
 
-        check_warp()
+        check_warp(cfg.evaluation.device)
     out = Path(out_dir or f"runs/{cfg.name}-{_time.strftime('%Y%m%d-%H%M%S')}")
     run_dir = create_run(cfg, out, allow_pickle=allow_pickle)
     if robot is not None and robot.file is not None:

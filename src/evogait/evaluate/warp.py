@@ -19,8 +19,8 @@ class WarpUnavailableError(SetupError, ImportError):
     """MuJoCo Warp is not installed (or does not load); one-line message."""
 
 
-def check_available() -> None:
-    """Fail fast (one line) if MuJoCo Warp cannot be imported."""
+def check_available(device: str | None = None) -> None:
+    """Fail fast (one line) if MuJoCo Warp cannot be imported or ``device`` is not here."""
     try:
         import warp
 
@@ -30,6 +30,14 @@ def check_available() -> None:
         raise WarpUnavailableError(
             f'the warp backend needs MuJoCo Warp: pip install "evogait[gpu]" ({exc})'
         ) from None
+    if device is not None:
+        try:
+            warp.get_device(device)
+        except Exception:  # Warp raises ValueError for a device it does not have
+            have = ", ".join(str(d) for d in warp.get_devices())
+            raise WarpUnavailableError(
+                f"warp device {device} is not on this machine (it has: {have})"
+            ) from None
 
 
 class WarpEvaluator:
@@ -42,7 +50,7 @@ class WarpEvaluator:
         num_workers: unused (one device runs the whole batch); kept for the interface.
         device: Warp device ("cpu", "cuda:0"); None: the first GPU, else the CPU.
         """
-        check_available()
+        check_available(device)
         from evogait.sim.warp_rollout import WarpSimulator
 
         self.num_workers = num_workers
