@@ -2,15 +2,73 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import NamedTuple
 
 import click
 
 from evogait.errors import InputError
+from evogait.evaluate.config import MAX_WORKERS
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
 from evogait.robot.file import RobotFile, RobotModel, load_robot_file
 from evogait.robot.params import PRESETS_KG, SERVO_MODELS, RobotParams
+
+
+class Number(click.ParamType):
+    """The one parser of every numeric flag: a finite int or float within its bounds.
+
+    click's ``float`` and ``FloatRange`` accept ``nan`` (and ``inf`` for ``float``), and
+    NaN passes every range comparison; a flag of this type is refused with one line
+    (exit 2) before the command does anything, a port or a run directory included.
+    """
+
+    def __init__(self, kind: type = float, lo: float | None = None, hi: float | None = None):
+        self.kind, self.lo, self.hi = kind, lo, hi
+        self.name = kind.__name__
+
+    def __repr__(self) -> str:
+        return f"Number({self.name}, {self.lo}, {self.hi})"
+
+    def _bounds(self) -> str:
+        lo, hi = (None if b is None else f"{b:d}" if self.kind is int else f"{b:g}"
+                  for b in (self.lo, self.hi))  # fmt: skip
+        if lo is not None and hi is not None:
+            return f"{lo}..{hi}"
+        return f">= {lo}" if lo is not None else f"<= {hi}"
+
+    def convert(self, value, param, ctx):  # noqa: ANN001, ANN201 - click's signature
+        if isinstance(value, bool):
+            self.fail(f"{value!r} is not a number", param, ctx)
+        if isinstance(value, self.kind) and not isinstance(value, bool):
+            number = value
+        else:
+            text = str(value).strip()
+            try:
+                number = int(text, 10) if self.kind is int else float(text)
+            except ValueError:
+                what = "a whole number" if self.kind is int else "a number"
+                self.fail(f"{text[:40]!r} is not {what}", param, ctx)
+            except OverflowError:
+                self.fail(f"{text[:40]!r} is out of range", param, ctx)
+        if self.kind is float and not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        low = self.lo is not None and number < self.lo
+        if low or (self.hi is not None and number > self.hi):
+            shown = str(value)[:40]
+            self.fail(f"{shown} is outside {self._bounds()}", param, ctx)
+        return number
+
+
+FLOAT = Number(float)
+"""Any finite float."""
+INT = Number(int)
+"""Any whole number."""
+COUNT = Number(int, 1)
+"""A whole number >= 1."""
+SEED = Number(int, 0, 2**63 - 1)
+"""A root seed: 0 .. 2^63 - 1 (a run config's ``seed``)."""
+
 
 allow_pickle_option = click.option(
     "--allow-pickle",
@@ -22,12 +80,14 @@ allow_pickle_option = click.option(
 
 def mass_option(help_text: str):  # noqa: ANN201 - a click decorator
     """``--mass`` in kg (float, default None); what None means differs per command."""
-    return click.option("--mass", type=float, default=None, help=help_text)
+    return click.option("--mass", type=Number(float, 0.0), default=None, help=help_text)
 
 
 def cycles_option(default: int = 5, help_text: str = "Gait cycles to play."):  # noqa: ANN201
     """``--cycles``: how many gait cycles to play or simulate."""
-    return click.option("--cycles", type=int, default=default, show_default=True, help=help_text)
+    return click.option(
+        "--cycles", type=Number(int, 0), default=default, show_default=True, help=help_text
+    )
 
 
 def warn(line: str) -> None:
@@ -139,5 +199,8 @@ robot_option = click.option(
     "--robot", type=RobotType(), default=DEFAULT_ROBOT, show_default=True, help=ROBOT_HELP
 )
 workers_option = click.option(
-    "--workers", type=int, default=None, help="Threads, processes or Ray actors."
+    "--workers",
+    type=Number(int, 1, MAX_WORKERS),
+    default=None,
+    help="Threads, processes or Ray actors.",
 )

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import click
 
-from evogait.cli.common import allow_pickle_option
+from evogait.cli.common import INT, allow_pickle_option
 from evogait.errors import InputError
 
 
@@ -41,7 +41,7 @@ def front_table(doc: dict) -> list[str]:
 @click.command("front")
 @click.argument("run_dir")
 @click.option(
-    "--export", "member", type=int, default=None, help="Front member K to write as a gait file."
+    "--export", "member", type=INT, default=None, help="Front member K to write as a gait file."
 )
 @click.option("--out", "out_path", default=None, help="Gait file (.json) that --export writes.")
 @click.option(

@@ -13,7 +13,16 @@ from pathlib import Path
 import click
 import numpy as np
 
-from evogait.cli.common import RobotChoice, cycles_option, robot_option, warn
+from evogait.cli.common import (
+    COUNT,
+    FLOAT,
+    INT,
+    Number,
+    RobotChoice,
+    cycles_option,
+    robot_option,
+    warn,
+)
 from evogait.errors import InputError
 from evogait.robot import ROBOTS
 
@@ -29,13 +38,13 @@ _clamp_option = click.option(
 )
 _step_option = click.option(
     "--step-ms",
-    type=float,
+    type=FLOAT,
     default=None,
     help="Time between two sent poses in ms (default 24).",
 )
 _speed_option = click.option(
     "--speed",
-    type=int,
+    type=INT,
     default=None,
     help="AX-12 moving speed of the gait, 1..speed cap (default: the calibration's speed_cap).",
 )
@@ -44,14 +53,14 @@ _port_option = click.option(
 )
 _baud_option = click.option(
     "--baud",
-    type=int,
+    type=COUNT,
     default=1_000_000,
     show_default=True,
     help="Bus baud rate (Bioloid: 1 Mbps).",
 )
 _latency_option = click.option(
     "--latency-ms",
-    type=click.FloatRange(min=1.0, max=255.0),  # the FTDI latency timer's range
+    type=Number(float, 1.0, 255.0),  # the FTDI latency timer's range
     default=16.0,
     show_default=True,
     help="USB latency timer of the adapter; a status packet is awaited 2x this + 2 ms.",
@@ -111,13 +120,13 @@ def _warn(num_clamped: int, shortfall: str | None) -> None:
 @_step_option
 @click.option(
     "--steps",
-    type=int,
+    type=INT,
     default=None,
     help="mtn: keyframes per cycle of a non-matrix gait (default 32).",
 )
 @click.option(
     "--first-page",
-    type=int,
+    type=INT,
     default=1,
     show_default=True,
     help="mtn: page number of the gait's first page.",
@@ -184,7 +193,7 @@ def export(
 )
 @click.option(
     "--step-ms",
-    type=float,
+    type=FLOAT,
     default=None,
     help="Time grid of the gait in ms (default: the keyframes if evenly spaced, else 8).",
 )
@@ -374,7 +383,7 @@ def _sample_ids(sample: str, plan, spec) -> tuple[int, ...]:  # noqa: ANN001
 @click.option(
     "--mass",
     "mass_kg",
-    type=click.FloatRange(0.1, 10.0),
+    type=Number(float, 0.1, 10.0),
     default=None,
     help="The robot's weighed mass in kg, stored with the recording.",
 )
@@ -393,16 +402,16 @@ def _sample_ids(sample: str, plan, spec) -> tuple[int, ...]:  # noqa: ANN001
     default=None,
     help="step: on a stand, step one joint at compliance slopes 16, 32, 64 (no GAIT).",
 )
-@click.option("--joint", type=int, default=None, help="step test: servo ID to step.")
+@click.option("--joint", type=INT, default=None, help="step test: servo ID to step.")
 @click.option(
-    "--amplitude", type=int, default=None, help="step test: step size in ticks, 1..50 (default 10)."
+    "--amplitude", type=INT, default=None, help="step test: step size in ticks, 1..50 (default 10)."
 )
 @click.option(
-    "--steps", type=int, default=None, help="step test: steps each way per slope (default 3)."
+    "--steps", type=INT, default=None, help="step test: steps each way per slope (default 3)."
 )
 @click.option(
     "--hold-ms",
-    type=click.IntRange(100, 5000),
+    type=Number(int, 100, 5000),
     default=None,
     help="step test: how long each step is held, in ms (default 400).",
 )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from evogait.cli.common import COUNT, SEED
 from evogait.errors import InputError
 
 
@@ -31,10 +32,10 @@ def fit_table(fit) -> str:  # noqa: ANN001 -- an identify.Fit (imported lazily)
     "backlash, torso_com, floor_friction (boxes: evogait.identify.space).",
 )
 @click.option("--out", required=True, help="Robot file (TOML) to write the fit to.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the restarts.")
-@click.option("--restarts", type=int, default=3, show_default=True, help="CMA-ES runs.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the restarts.")
+@click.option("--restarts", type=COUNT, default=3, show_default=True, help="CMA-ES runs.")
 @click.option(
-    "--max-evals", type=int, default=300, show_default=True, help="Evaluations per restart."
+    "--max-evals", type=COUNT, default=300, show_default=True, help="Evaluations per restart."
 )
 def identify(
     recordings: tuple[str, ...], params: str, out: str, seed: int, restarts: int, max_evals: int

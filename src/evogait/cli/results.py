@@ -11,7 +11,7 @@ from pathlib import Path
 
 import click
 
-from evogait.cli.common import allow_pickle_option, cycles_option, mass_option
+from evogait.cli.common import Number, allow_pickle_option, cycles_option, mass_option
 from evogait.errors import InputError, SetupError
 
 
@@ -46,7 +46,7 @@ def _gait(spec: str):  # noqa: ANN202 - (Gait, mass_kg from the file or None)
 @click.option(
     "--robustness",
     "robustness_trials",
-    type=int,
+    type=Number(int, 0),
     default=0,
     show_default=True,
     help="Add a Robustness section: survival and distance of the start gait and each "

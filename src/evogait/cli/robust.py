@@ -7,6 +7,9 @@ import json
 import click
 
 from evogait.cli.common import (
+    COUNT,
+    SEED,
+    Number,
     mass_option_kg,
     preset_option,
     robot_option,
@@ -22,20 +25,25 @@ def _progress(done: int, total: int, what: str) -> None:
 
 @click.command()
 @click.argument("gait_spec", metavar="GAIT")
-@click.option("--trials", type=int, default=30, show_default=True, help="Random variants.")
+@click.option("--trials", type=COUNT, default=30, show_default=True, help="Random variants.")
 @robot_option
 @mass_option_kg
 @preset_option
 @click.option(
     "--ranges", "ranges_file", default=None, help="TOML/JSON [randomise] table (default ranges)."
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the variants.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the variants.")
 @click.option(
-    "--cycles", "num_cycles", type=int, default=5, show_default=True, help="Gait cycles per trial."
+    "--cycles",
+    "num_cycles",
+    type=COUNT,
+    default=5,
+    show_default=True,
+    help="Gait cycles per trial.",
 )
 @click.option(
     "--sensitivity-steps",
-    type=int,
+    type=Number(int, 0),
     default=5,
     show_default=True,
     help="Points per range in the one-at-a-time sweep (0: none).",

@@ -7,6 +7,10 @@ import json
 import click
 
 from evogait.cli.common import (
+    COUNT,
+    FLOAT,
+    INT,
+    SEED,
     RobotChoice,
     RobotType,
     allow_pickle_option,
@@ -79,7 +83,7 @@ def model(
 @cycles_option()
 @click.option(
     "--moving-speed",
-    type=int,
+    type=INT,
     default=0,
     show_default=True,
     help="AX-12 moving-speed register for every servo (0 = maximum, 1..1023).",
@@ -87,7 +91,7 @@ def model(
 @servo_option
 @click.option(
     "--duration",
-    type=float,
+    type=FLOAT,
     default=None,
     help="Play the gait for this many simulated seconds instead of --cycles cycles "
     "(prints its speed too).",
@@ -173,9 +177,9 @@ def _run_and_report(run_dir, execution: dict | None = None, allow_pickle: bool =
 @click.command()
 @click.argument("config", required=False)
 @click.option("--out", "out_dir", default=None, help="Run directory (default: runs/<name>-<time>).")
-@click.option("--seed", type=int, default=None, help="Root seed (overrides the config).")
-@click.option("--generations", type=int, default=None, help="Generations of every stage.")
-@click.option("--population", type=int, default=None, help="Population size.")
+@click.option("--seed", type=SEED, default=None, help="Root seed (overrides the config).")
+@click.option("--generations", type=COUNT, default=None, help="Generations of every stage.")
+@click.option("--population", type=COUNT, default=None, help="Population size.")
 @_runrobot_option
 @workers_option
 @_backend_option

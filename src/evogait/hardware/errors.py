@@ -14,6 +14,7 @@ from pathlib import Path
 
 from evogait.atomic import atomic_write_text
 from evogait.errors import EvogaitError, InputError, Interrupted
+from evogait.outputs import OutputExistsError, check_output  # noqa: F401 - re-exported
 
 
 class HardwareError(EvogaitError):
@@ -30,10 +31,6 @@ class LimitError(HardwareError, InputError):
 
 class MotionFileError(HardwareError, InputError):
     """A RoboPlus Motion (.mtn) file cannot be read or written."""
-
-
-class OutputExistsError(HardwareError, InputError):
-    """The output exists and ``force`` was not given."""
 
 
 class PortError(HardwareError):
@@ -54,26 +51,6 @@ class PlaybackInterruptedError(HardwareError, Interrupted):
 
 def _reason(error: OSError) -> str:
     return error.strerror or str(error) or type(error).__name__
-
-
-def check_output(path: str | os.PathLike[str], force: bool = False, folder: bool = False) -> Path:
-    """Refuse an output path before any work: missing parent folder, or an existing
-    output without ``force`` (a file for ``folder=False``, a non-folder otherwise).
-
-    Returns:
-      The path. Raises OutputExistsError or HardwareError, one line.
-    """
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise HardwareError(f"{path}: folder {path.parent} does not exist")
-    if folder:
-        if path.exists() and not path.is_dir():
-            raise OutputExistsError(f"{path} exists and is not a folder")
-    elif path.is_dir():
-        raise OutputExistsError(f"{path} is a folder; give a file name")
-    elif path.exists() and not force:
-        raise OutputExistsError(f"{path} exists; pass `force` to overwrite it")
-    return path
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str, force: bool = False) -> Path:
