@@ -2,7 +2,7 @@
 
     PYTHONPATH=src python tests/hardware/sample_rate.py [--cycles 8]
 
-Records the small test gait (tests/hardware/conftest.py, 24 ms rows) at 1 Mbps on the
+Records the small test gait (tests/hardware/hw_helpers.py, 24 ms rows) at 1 Mbps on the
 pseudo-terminal emulator, sampling 18, 12 and 1 servo(s), and prints full samples/s,
 the median time of one READ (36..42) and the latest goal row; then the same for ``play``
 (no reads), the baseline for lateness.
@@ -20,8 +20,8 @@ from click.testing import CliRunner
 
 sys.path.insert(0, str(Path(__file__).parent))
 from ax12_emulator import AX12Bus  # noqa: E402
+from hw_helpers import small_gait  # noqa: E402
 
-from conftest import small_gait  # noqa: E402
 from evogait.cli import cli  # noqa: E402
 from evogait.gait import save_gait  # noqa: E402
 from evogait.hardware.recording import load_recording  # noqa: E402

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from ax12_emulator import AX12Bus, instruction_packet, interrupt_after_syncs
 from click.testing import CliRunner
+from hw_helpers import CAP, LATENCY, PRESENT, check_every_command_was_safe
 
 from evogait.cli import cli
 from evogait.hardware.calibration import Calibration
@@ -21,24 +22,10 @@ from evogait.hardware.plan import make_plan, ramp_speeds
 from evogait.robot.bioloid_a.constants import READY_POSE_TICKS
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
-PRESENT = {i: 512 + (i % 5) * 20 - 40 for i in range(1, 19)}  # a limp robot's pose
-CAP = 300
-# Give a busy CI machine 202 ms instead of 34 ms to answer a status packet.
-LATENCY = ("--latency-ms", "100")
 
 
 def _play(port: Path, gait_file: Path, *extra: str):
     return CliRunner().invoke(cli, ["play", str(gait_file), "--port", str(port), *LATENCY, *extra])
-
-
-def _check_every_command_was_safe(emu: AX12Bus, cal: Calibration | None = None) -> None:
-    cal = cal or Calibration()
-    for sync in emu.syncs():
-        assert sorted(sync) == list(range(1, 19))
-        for servo_id, (goal, speed) in sync.items():
-            low, high = cal.limits_of(servo_id)
-            assert low <= goal <= high, (servo_id, goal)
-            assert 1 <= speed <= CAP, (servo_id, speed)
 
 
 def test_pose_prints_every_servo(tmp_path):
@@ -77,7 +64,7 @@ def test_play_ramps_from_the_present_pose_then_plays_the_table(tmp_path, gait, g
         torque = emu.torque()
     assert result.exit_code == 0, result.output
     syncs = emu.syncs()
-    _check_every_command_was_safe(emu)
+    check_every_command_was_safe(emu)
     present = np.asarray([PRESENT[i] for i in range(1, 19)])
     ramp = syncs[0]
     assert [ramp[i][0] for i in range(1, 19)] == plan.start_pose.tolist()
@@ -215,7 +202,7 @@ def test_ctrl_c_switches_torque_off(tmp_path, gait_file):
     assert returncode == 130, stderr
     assert "interrupted" in stderr and "torque is off on all servos" in stderr
     assert set(torque.values()) == {0}
-    _check_every_command_was_safe(emu)
+    check_every_command_was_safe(emu)
 
 
 def test_ready_pose_fixture_is_inside_the_default_limits():

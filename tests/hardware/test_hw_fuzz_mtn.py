@@ -12,10 +12,10 @@ from __future__ import annotations
 import time
 
 import pytest
+from hw_helpers import small_gait
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import small_gait
 from evogait.cli import main
 from evogait.gait import load_gait_file
 from evogait.hardware.calibration import Calibration

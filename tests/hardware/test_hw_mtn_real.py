@@ -13,9 +13,9 @@ import time
 from pathlib import Path
 
 import pytest
+from hw_helpers import small_gait
 from test_hw_mtn import HAND_WRITTEN
 
-from conftest import small_gait
 from evogait.cli import main
 from evogait.gait import load_gait_file, save_gait
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from ax12_emulator import AX12Bus, interrupt_after_syncs
 from click.testing import CliRunner
-from test_hw_bus import LATENCY, PRESENT, _check_every_command_was_safe
+from hw_helpers import LATENCY, PRESENT, check_every_command_was_safe
 
 from evogait.cli import cli
 from evogait.hardware.calibration import Calibration, save_calibration
@@ -56,7 +56,7 @@ def test_record_a_gait(tmp_path, gait, gait_file):
                          "--cycles", "2", "--mass", "1.7")  # fmt: skip
         torque, syncs = emu.torque(), emu.syncs()
     assert result.exit_code == 0, result.output
-    _check_every_command_was_safe(emu)
+    check_every_command_was_safe(emu)
     rec = load_recording(out)
     assert rec.kind == "gait" and rec.mass_kg == 1.7
     assert rec.sampled_ids == tuple(GAIT_IDS)  # --sample moving: the legs
@@ -96,7 +96,7 @@ def test_step_test(tmp_path):
                          "--amplitude", "20")  # fmt: skip
         received, tables, torque = emu.received, emu.tables(), emu.torque()
     assert result.exit_code == 0, result.output
-    _check_every_command_was_safe(emu)
+    check_every_command_was_safe(emu)
     slope_writes = [r for r in received if r.instruction == 0x03 and r.params[0] in (28, 29)]
     assert [(r.servo_id, list(r.params)) for r in slope_writes] == [
         (13, [28, s, s]) for s in (16, 32, 64, 32)
@@ -191,7 +191,7 @@ def test_ctrl_c_mid_recording_switches_torque_off_and_saves(tmp_path, gait_file)
     assert "interrupted" in stderr and "torque is off on all servos" in stderr
     assert "written to" in stderr
     assert set(torque.values()) == {0}
-    _check_every_command_was_safe(emu)
+    check_every_command_was_safe(emu)
     rec = load_recording(out)
     assert rec.goal_ticks.shape[0] >= 14 and rec.sample_t_s.shape[0] >= 1
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from ax12_emulator import AX12Bus
 from click.testing import CliRunner
+from hw_helpers import small_gait
 
-from conftest import small_gait
 from evogait.cli import cli
 from evogait.gait import MatrixGait, save_gait
 from evogait.hardware.bus import Bus, play_gait, read_pose

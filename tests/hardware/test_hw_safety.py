@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from ax12_emulator import AX12Bus
 from click.testing import CliRunner
+from hw_helpers import small_gait
 
 import evogait.gait
-from conftest import small_gait
 from evogait.cli import cli, main
 from evogait.gait import MatrixGait, SinusoidGait
 from evogait.hardware.bus import Bus, play_gait
