@@ -13,6 +13,7 @@ from evogait.evaluate.config import MAX_WORKERS
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
 from evogait.robot.file import RobotFile, RobotModel, load_robot_file
 from evogait.robot.params import PRESETS_KG, SERVO_MODELS, RobotParams
+from evogait.sim.config import MAX_CYCLES
 
 
 class Number(click.ParamType):
@@ -62,10 +63,10 @@ class Number(click.ParamType):
 
 FLOAT = Number(float)
 """Any finite float."""
-INT = Number(int)
-"""Any whole number."""
-COUNT = Number(int, 1)
-"""A whole number >= 1."""
+INT = Number(int, -(2**31), 2**31 - 1)
+"""A whole number the library bounds further (32-bit, so no 400-digit number reaches it)."""
+COUNT = Number(int, 1, 1_000_000)
+"""A count: 1 .. 10^6."""
 SEED = Number(int, 0, 2**63 - 1)
 """A root seed: 0 .. 2^63 - 1 (a run config's ``seed``)."""
 
@@ -86,7 +87,11 @@ def mass_option(help_text: str):  # noqa: ANN201 - a click decorator
 def cycles_option(default: int = 5, help_text: str = "Gait cycles to play."):  # noqa: ANN201
     """``--cycles``: how many gait cycles to play or simulate."""
     return click.option(
-        "--cycles", type=Number(int, 0), default=default, show_default=True, help=help_text
+        "--cycles",
+        type=Number(int, 0, MAX_CYCLES),
+        default=default,
+        show_default=True,
+        help=help_text,
     )
 
 

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import click
 
-from evogait.cli.common import INT, allow_pickle_option
+from evogait.cli.common import COUNT, allow_pickle_option
 from evogait.errors import InputError
+from evogait.outputs import check_output
 
 
 def _cell(value: float | None) -> str:
@@ -41,16 +42,17 @@ def front_table(doc: dict) -> list[str]:
 @click.command("front")
 @click.argument("run_dir")
 @click.option(
-    "--export", "member", type=INT, default=None, help="Front member K to write as a gait file."
+    "--export", "member", type=COUNT, default=None, help="Front member K to write as a gait file."
 )
 @click.option("--out", "out_path", default=None, help="Gait file (.json) that --export writes.")
 @click.option(
     "--plot", "plot_path", default=None, help="Write the front's figure (.png/.svg/.pdf)."
 )
+@click.option("--force", is_flag=True, help="Replace an existing --out or --plot file.")
 @allow_pickle_option
 def front(
     run_dir: str, member: int | None, out_path: str | None, plot_path: str | None,
-    allow_pickle: bool,
+    force: bool, allow_pickle: bool,
 ) -> None:  # fmt: skip
     """Show the first Pareto front of an NSGA-II run (its newest checkpoint)."""
     from evogait.evolve.nsga2 import load_front
@@ -60,8 +62,7 @@ def front(
     if out_path is not None and Path(out_path).suffix.lower() != ".json":
         raise InputError(f"--out must name a .json gait file, got {out_path}")
     for path in filter(None, (out_path, plot_path)):
-        if not Path(path).parent.is_dir():
-            raise InputError(f"{path}: no such folder {Path(path).parent}")
+        check_output(path, force=force)  # never a run directory's own files
     if plot_path is not None and Path(plot_path).suffix.lower() not in (".png", ".svg", ".pdf"):
         raise InputError(f"--plot must end in .png, .svg or .pdf, got {plot_path}")
     doc = load_front(run_dir, allow_pickle=allow_pickle)

@@ -14,9 +14,7 @@ import click
 import numpy as np
 
 from evogait.cli.common import (
-    COUNT,
     FLOAT,
-    INT,
     Number,
     RobotChoice,
     cycles_option,
@@ -44,7 +42,7 @@ _step_option = click.option(
 )
 _speed_option = click.option(
     "--speed",
-    type=INT,
+    type=Number(int, 1, 1023),
     default=None,
     help="AX-12 moving speed of the gait, 1..speed cap (default: the calibration's speed_cap).",
 )
@@ -53,7 +51,7 @@ _port_option = click.option(
 )
 _baud_option = click.option(
     "--baud",
-    type=COUNT,
+    type=Number(int, 1, 4_500_000),  # the U2D2's fastest rate
     default=1_000_000,
     show_default=True,
     help="Bus baud rate (Bioloid: 1 Mbps).",
@@ -120,13 +118,13 @@ def _warn(num_clamped: int, shortfall: str | None) -> None:
 @_step_option
 @click.option(
     "--steps",
-    type=INT,
+    type=Number(int, 1, 4096),
     default=None,
     help="mtn: keyframes per cycle of a non-matrix gait (default 32).",
 )
 @click.option(
     "--first-page",
-    type=INT,
+    type=Number(int, 1, 255),
     default=1,
     show_default=True,
     help="mtn: page number of the gait's first page.",
@@ -149,7 +147,8 @@ def export(
     from evogait.hardware.calibration import load_calibration
     from evogait.hardware.errors import check_output, write_text_atomic
 
-    check_output(out, force=force, folder=fmt == "cm530-c")  # before any work
+    inputs = [p for p in (gait_spec, calibration_path) if p]
+    check_output(out, force=force, folder=fmt == "cm530-c", inputs=inputs)  # before any work
     gait = load_gait(gait_spec)
     calibration = load_calibration(calibration_path, gait.spec)
     if fmt == "mtn":
@@ -215,13 +214,14 @@ def import_motion(
     from evogait.hardware.errors import HardwareError, check_output
     from evogait.hardware.mtn import motion_to_gait, parse_page_range, read_motion
 
-    check_output(out, force=force)  # before any work
+    inputs = [p for p in (motion_path, calibration_path) if p]
+    check_output(out, force=force, inputs=inputs)  # before any work
     spec = ROBOTS[robot.name]  # a robot file: its base robot's servos
     motion = read_motion(motion_path, spec)
     first, last = parse_page_range(pages, len(motion.pages))
     calibration = load_calibration(calibration_path, spec, "--robot")
     gait = motion_to_gait(motion, first, last, calibration, step_ms, interpolation, warn)
-    check_output(out, force=force)
+    check_output(out, force=force, inputs=inputs)
     names = "+".join(p.name for p in motion.pages[first - 1 : last] if p.name)
     meta = {"source": str(motion_path), "pages": f"{first}-{last}", "interpolation": interpolation}
     try:
@@ -316,7 +316,8 @@ def pose(
     spec = ROBOTS[robot.name]  # a robot file: its base robot's servos
     calibration = load_calibration(calibration_path, spec, "--robot")
     if save_calibration:
-        check_output(save_calibration, force=force)  # before talking to the robot
+        # before talking to the robot; never onto the --calibration it reads
+        check_output(save_calibration, force=force, inputs=[p for p in (calibration_path,) if p])
     with Bus(port, baud, latency_ms, spec) as bus:
         ticks, silent = read_pose(bus)
     angles = calibration.to_rad(np.where(ticks < 0, np.asarray(calibration.offset), ticks))
@@ -402,12 +403,20 @@ def _sample_ids(sample: str, plan, spec) -> tuple[int, ...]:  # noqa: ANN001
     default=None,
     help="step: on a stand, step one joint at compliance slopes 16, 32, 64 (no GAIT).",
 )
-@click.option("--joint", type=INT, default=None, help="step test: servo ID to step.")
 @click.option(
-    "--amplitude", type=INT, default=None, help="step test: step size in ticks, 1..50 (default 10)."
+    "--joint", type=Number(int, 0, 253), default=None, help="step test: servo ID to step."
 )
 @click.option(
-    "--steps", type=INT, default=None, help="step test: steps each way per slope (default 3)."
+    "--amplitude",
+    type=Number(int, 1, 50),
+    default=None,
+    help="step test: step size in ticks, 1..50 (default 10).",
+)
+@click.option(
+    "--steps",
+    type=Number(int, 1, 100),
+    default=None,
+    help="step test: steps each way per slope (default 3).",
 )
 @click.option(
     "--hold-ms",
@@ -459,7 +468,8 @@ def record(
     from evogait.hardware.recording import save_recording
     from evogait.hardware.stop import StopOnSignal
 
-    check_output(out, force=force)  # before any work
+    inputs = [p for p in (gait_spec, calibration_path) if p]
+    check_output(out, force=force, inputs=inputs)  # before any work
     step_only = {"--joint": joint, "--amplitude": amplitude, "--steps": steps, "--hold-ms": hold_ms}
     settings: dict[str, object] = {"port": port, "baud": baud, "latency_ms": latency_ms}
     if test == "step":
@@ -498,7 +508,8 @@ def record(
         settings["sample_rate_hz"] = round(recording.sample_rate_hz, 2)
         recording = recorder.recording(plan, kind, mass_kg, settings)
         try:
-            save_recording(recording, check_output(out, force=force))  # type: ignore[arg-type]
+            path = check_output(out, force=force, inputs=inputs)
+            save_recording(recording, path)  # type: ignore[arg-type]
         except OSError as error:
             raise HardwareError(f"{out}: cannot write the recording: {error}") from None
         return (

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from evogait.cli.common import COUNT, SEED
+from evogait.cli.common import COUNT, SEED, Number
 from evogait.errors import InputError
 
 
@@ -33,7 +33,9 @@ def fit_table(fit) -> str:  # noqa: ANN001 -- an identify.Fit (imported lazily)
 )
 @click.option("--out", required=True, help="Robot file (TOML) to write the fit to.")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the restarts.")
-@click.option("--restarts", type=COUNT, default=3, show_default=True, help="CMA-ES runs.")
+@click.option(
+    "--restarts", type=Number(int, 1, 100), default=3, show_default=True, help="CMA-ES runs."
+)
 @click.option(
     "--max-evals", type=COUNT, default=300, show_default=True, help="Evaluations per restart."
 )

@@ -13,6 +13,11 @@ import click
 
 from evogait.cli.common import Number, allow_pickle_option, cycles_option, mass_option
 from evogait.errors import InputError, SetupError
+from evogait.outputs import check_output
+
+_force_option = click.option(
+    "--force", is_flag=True, help="Replace an existing output (never an input or a run's file)."
+)
 
 
 def _progress():  # noqa: ANN202 - a progress_fn(task, done, total)
@@ -43,10 +48,11 @@ def _gait(spec: str):  # noqa: ANN202 - (Gait, mass_kg from the file or None)
 @click.argument("run_dir")
 @click.option("--out", "out_dir", default=None, help="Report folder (default: RUN_DIR/report).")
 @click.option("--no-video", is_flag=True, help="Skip the MP4 (the slow part without a GPU).")
+@_force_option
 @click.option(
     "--robustness",
     "robustness_trials",
-    type=Number(int, 0),
+    type=Number(int, 0, 1000),  # viz.robustness.MAX_REPORT_TRIALS (not imported)
     default=0,
     show_default=True,
     help="Add a Robustness section: survival and distance of the start gait and each "
@@ -55,7 +61,12 @@ def _gait(spec: str):  # noqa: ANN202 - (Gait, mass_kg from the file or None)
 )
 @allow_pickle_option
 def report(
-    run_dir: str, out_dir: str | None, no_video: bool, robustness_trials: int, allow_pickle: bool
+    run_dir: str,
+    out_dir: str | None,
+    no_video: bool,
+    force: bool,
+    robustness_trials: int,
+    allow_pickle: bool,
 ) -> None:
     """Write an HTML report of a run: the thesis' chapter-5 figures, a table and a video."""
     from evogait.viz import deps, gl
@@ -74,6 +85,7 @@ def report(
         video=not no_video,
         allow_pickle=allow_pickle,
         robustness_trials=robustness_trials,
+        force=force,
     )
     click.echo(f"report written in {res['seconds']:.0f} s", err=True)
     click.echo(str(res["index"]))
@@ -82,15 +94,18 @@ def report(
 @click.command("compare")
 @click.argument("run_dirs", nargs=-1, required=True)
 @click.option("--out", "out_dir", default="comparison", show_default=True, help="Report folder.")
+@_force_option
 @allow_pickle_option
-def compare(run_dirs: tuple[str, ...], out_dir: str, allow_pickle: bool) -> None:
+def compare(run_dirs: tuple[str, ...], out_dir: str, force: bool, allow_pickle: bool) -> None:
     """Compare several runs (e.g. the thesis' iterations) in one HTML report."""
     from evogait.viz import deps
 
     deps.require(*deps.PLOT_MODULES)
     from evogait.viz.report import build_comparison
 
-    res = build_comparison(list(run_dirs), out_dir, _progress(), allow_pickle=allow_pickle)
+    res = build_comparison(
+        list(run_dirs), out_dir, _progress(), allow_pickle=allow_pickle, force=force
+    )
     click.echo(f"comparison written in {res['seconds']:.0f} s", err=True)
     click.echo(str(res["index"]))
 
@@ -103,7 +118,8 @@ _mass_option = mass_option("Robot mass in kg (default: the gait file's meta.mass
 @click.option("--out", "out_path", required=True, help="Output MP4 file.")
 @_mass_option
 @cycles_option()
-def video(gait_spec: str, out_path: str, mass: float | None, cycles: int) -> None:
+@_force_option
+def video(gait_spec: str, out_path: str, mass: float | None, cycles: int, force: bool) -> None:
     """Render a gait walking in the simulator to an MP4 (offscreen, camera follows)."""
     from evogait.viz import deps, gl
 
@@ -111,6 +127,7 @@ def video(gait_spec: str, out_path: str, mass: float | None, cycles: int) -> Non
     gait, file_mass = _gait(gait_spec)
     if Path(out_path).suffix.lower() != ".mp4":
         raise InputError(f"--out must name an .mp4 file, got {out_path}")
+    check_output(out_path, force=force, inputs=[gait_spec])
     deps.require(*deps.VIDEO_MODULES)
     gl.select_backend()
     from evogait.viz.video import render_gait_video
@@ -135,7 +152,8 @@ def video(gait_spec: str, out_path: str, mass: float | None, cycles: int) -> Non
     default=None,
     help="Image file, .png/.svg/.pdf (default: <GAIT name>_gait.png).",
 )
-def plot(gait_spec: str, out_path: str | None) -> None:
+@_force_option
+def plot(gait_spec: str, out_path: str | None, force: bool) -> None:
     """Draw a gait's plot: each motor's servo angle over one cycle."""
     from evogait.viz import deps
 
@@ -143,8 +161,7 @@ def plot(gait_spec: str, out_path: str | None) -> None:
     path = Path(out_path or f"{Path(gait_spec).stem}_gait.png")
     if path.suffix.lower() not in (".png", ".svg", ".pdf"):
         raise InputError(f"--out must end in .png, .svg or .pdf, got {path}")
-    if not path.parent.is_dir():
-        raise InputError(f"--out: no such folder {path.parent}")
+    check_output(path, force=force, inputs=[gait_spec])
     deps.require(*deps.PLOT_MODULES)
     from evogait.viz import plots
 

@@ -25,7 +25,13 @@ def _progress(done: int, total: int, what: str) -> None:
 
 @click.command()
 @click.argument("gait_spec", metavar="GAIT")
-@click.option("--trials", type=COUNT, default=30, show_default=True, help="Random variants.")
+@click.option(
+    "--trials",
+    type=Number(int, 1, 10_000),  # robust.robustness.MAX_TRIALS (not imported: mujoco)
+    default=30,
+    show_default=True,
+    help="Random variants.",
+)
 @robot_option
 @mass_option_kg
 @preset_option
@@ -43,7 +49,7 @@ def _progress(done: int, total: int, what: str) -> None:
 )
 @click.option(
     "--sensitivity-steps",
-    type=Number(int, 0),
+    type=Number(int, 0, 50),  # robust.robustness.MAX_SWEEP_STEPS
     default=5,
     show_default=True,
     help="Points per range in the one-at-a-time sweep (0: none).",

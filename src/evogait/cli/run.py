@@ -7,10 +7,9 @@ import json
 import click
 
 from evogait.cli.common import (
-    COUNT,
     FLOAT,
-    INT,
     SEED,
+    Number,
     RobotChoice,
     RobotType,
     allow_pickle_option,
@@ -26,6 +25,7 @@ from evogait.cli.common import (
 )
 from evogait.errors import InputError
 from evogait.evaluate import BACKENDS
+from evogait.evolve.config import MAX_GENERATIONS, MAX_POPULATION_SIZE
 from evogait.robot import ROBOTS
 
 _runrobot_option = click.option(
@@ -83,7 +83,7 @@ def model(
 @cycles_option()
 @click.option(
     "--moving-speed",
-    type=INT,
+    type=Number(int, 0, 1023),
     default=0,
     show_default=True,
     help="AX-12 moving-speed register for every servo (0 = maximum, 1..1023).",
@@ -178,8 +178,15 @@ def _run_and_report(run_dir, execution: dict | None = None, allow_pickle: bool =
 @click.argument("config", required=False)
 @click.option("--out", "out_dir", default=None, help="Run directory (default: runs/<name>-<time>).")
 @click.option("--seed", type=SEED, default=None, help="Root seed (overrides the config).")
-@click.option("--generations", type=COUNT, default=None, help="Generations of every stage.")
-@click.option("--population", type=COUNT, default=None, help="Population size.")
+@click.option(
+    "--generations",
+    type=Number(int, 1, MAX_GENERATIONS),
+    default=None,
+    help="Generations of every stage.",
+)
+@click.option(
+    "--population", type=Number(int, 1, MAX_POPULATION_SIZE), default=None, help="Population size."
+)
 @_runrobot_option
 @workers_option
 @_backend_option

@@ -41,6 +41,7 @@ def build_comparison(
     progress_fn: ProgressFn | None = None,
     *,
     allow_pickle: bool = False,
+    force: bool = False,
 ) -> dict:
     """One report comparing several runs (e.g. the thesis' iterations 1-4).
 
@@ -49,8 +50,11 @@ def build_comparison(
 
     Args:
       run_dirs: two or more run directories (one works too).
-      out_dir: report folder; created or overwritten.
+      out_dir: report folder: new, empty or an earlier report (replaced); never a run
+        directory (``viz.page.prepare_dir``).
       progress_fn: progress_fn(task, done, total).
+      allow_pickle: also read legacy pickle checkpoints (trusted run directories only).
+      force: write into a folder that holds other files too (report files replaced).
 
     Returns:
       Same keys as build_report. Raises RunReadError (one line) for a bad run directory.
@@ -61,7 +65,7 @@ def build_comparison(
     runs = [load_run(d, allow_pickle=allow_pickle) for d in run_dirs]
     labels = _unique_labels(runs)
     out = Path(out_dir)
-    prepare_dir(out)
+    prepare_dir(out, force)
     results: list[GaitResult] = []
     pairs: list[tuple[int, int] | None] = []
     seen: dict[tuple, int] = {}

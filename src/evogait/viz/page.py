@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from evogait.atomic import atomic_write_text
+from evogait.outputs import OutputExistsError, check_output
 from evogait.viz import plots
 from evogait.viz.rundata import GaitResult
 
@@ -212,8 +213,28 @@ FIGURE_STEMS = (
 _GAIT_COPIES = ("best.json", "best_stage*.json", "stage*_best_so_far_gen*.json")
 
 
-def prepare_dir(out: Path) -> None:
-    """Create ``out``; remove what an earlier report wrote there (and nothing else)."""
+def is_report_folder(out: Path) -> bool:
+    """Whether ``out`` holds a report that evogait wrote (its index.html and data.json)."""
+    try:
+        data = json.loads((out / "data.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return (out / "index.html").is_file() and isinstance(data, dict) and "table" in data
+
+
+def prepare_dir(out: Path, force: bool = False) -> None:
+    """Create ``out``; remove what an earlier report wrote there (and nothing else).
+
+    The folder follows the one output rule (evogait.outputs): never a run directory,
+    never among its files. An existing folder that holds anything but an earlier
+    report is refused without ``force`` (and even then only report files are replaced).
+    """
+    check_output(out, folder=True)
+    if out.is_dir() and any(out.iterdir()) and not force and not is_report_folder(out):
+        raise OutputExistsError(
+            f"{out} holds files that are not an evogait report; pass `force` to write "
+            "the report there anyway"
+        )
     out.mkdir(parents=True, exist_ok=True)
     stale = [out / f"{s}.{ext}" for s in FIGURE_STEMS for ext in ("png", "svg")]
     stale += [out / n for n in ("video.mp4", "index.html", "data.json")]

@@ -125,17 +125,20 @@ def build_report(
     *,
     allow_pickle: bool = False,
     robustness_trials: int = 0,
+    force: bool = False,
 ) -> dict:
     """Write the report of one run (thesis chapter 5 figures, table and video).
 
     Args:
       run_dir: run directory (finished, running or crashed).
-      out_dir: report folder (default ``run_dir/report``); created or overwritten.
+      out_dir: report folder (default ``run_dir/report``): new, empty or an earlier
+        report (replaced); never a run directory (``viz.page.prepare_dir``).
       progress_fn: progress_fn(task, done, total) while it works.
       video: render the original | evolved MP4 (the slow part without a GPU).
       allow_pickle: also read a legacy pickle checkpoint (trusted run directories only).
       robustness_trials: random physics variants per gait of a 'Robustness' section
         (``viz.robustness``), 0..MAX_REPORT_TRIALS; 0: no such section.
+      force: write into a folder that holds other files too (report files replaced).
 
     Returns:
       {'index': path of index.html, 'out_dir', 'table': rows with raw metrics,
@@ -148,7 +151,7 @@ def build_report(
     run = load_run(run_dir, allow_pickle=allow_pickle)
     ranges, own_ranges = run_ranges(run) if robustness_trials else (None, False)
     out = Path(out_dir) if out_dir is not None else run.run_dir / "report"
-    prepare_dir(out)
+    prepare_dir(out, force)
     cfg = run.config
     entries, pairs = _run_entries(run)
     step(progress_fn, "simulate gaits", 0, len(entries))
