@@ -12,6 +12,7 @@ from evogait.errors import EvogaitError, InputError, Interrupted, SetupError
 
 
 def test_library_errors_derive_from_the_hierarchy_and_keep_their_bases():
+    from evogait import outputs
     from evogait.evaluate.ray import RayUnavailableError
     from evogait.evolve.checkpoint import CheckpointError
     from evogait.evolve.config import ConfigError
@@ -25,8 +26,14 @@ def test_library_errors_derive_from_the_hierarchy_and_keep_their_bases():
         assert issubclass(cls, InputError) and issubclass(cls, ValueError)
     for cls in (RenderError, RayUnavailableError):
         assert issubclass(cls, SetupError) and issubclass(cls, RuntimeError)
-    for cls in (hw.CalibrationError, hw.LimitError, hw.MotionFileError, hw.OutputExistsError):
+    for cls in (hw.CalibrationError, hw.LimitError, hw.MotionFileError):
         assert issubclass(cls, hw.HardwareError) and issubclass(cls, InputError)
+    # Output paths follow one rule for every writer (evogait.outputs), hardware or not.
+    assert hw.OutputExistsError is outputs.OutputExistsError
+    assert issubclass(outputs.OutputExistsError, outputs.OutputError)
+    assert issubclass(outputs.OutputError, InputError) and issubclass(
+        outputs.OutputError, ValueError
+    )
     assert issubclass(hw.PlaybackInterruptedError, Interrupted)
     assert hw.PlaybackInterruptedError.exit_code == 130 and hw.PortError.exit_code == 2
     assert EvogaitError("one line").message == "one line"
