@@ -20,9 +20,15 @@ temperature 35 °C (43).
 Faults: ``silent_ids`` never answer (as if unplugged); ``drop_after_syncs=N`` closes
 the master and removes the device link after the N-th SYNC WRITE (the port vanishes
 mid-gait); ``overload_after_syncs=(ID, N)`` sets that servo's overload error bit after
-the N-th SYNC WRITE; ``arm_signal(pid, signum, instruction, count)`` makes the bus
+the N-th SYNC WRITE; ``silent_after_syncs=(IDS, N)`` makes those servos stop answering
+(and applying anything) after the N-th SYNC WRITE (power or cable lost mid-gait);
+``arm_signal(pid, signum, instruction, count)`` makes the bus
 send a signal to a process (the player) when the count-th packet of that instruction
 arrives, before answering it (a Ctrl-C at an exact moment of the exchange).
+
+Inspection: ``received`` (every instruction packet, timed), ``bytes_in`` (every byte that
+reached the bus, whole packets or not) and ``answers`` (every READ answered: the time the
+emulator took the reading and the bytes it sent) answer from the child's state.
 """
 
 from __future__ import annotations
@@ -113,11 +119,12 @@ class Servo:
         self.position += move
         self.table[46] = int(abs(goal - self.position) > 0.5)
 
-    def refresh(self) -> None:
-        """Present position, speed, load (36..41) from the model, at this moment."""
+    def refresh(self, now: float | None = None) -> None:
+        """Present position, speed, load (36..41) from the model at ``now`` (default: this
+        moment; time.monotonic)."""
         speed_ticks_s = 0.0
         if self.tau_s is not None and self.table[24]:
-            self.position = self.first_order(time.monotonic())
+            self.position = self.first_order(time.monotonic() if now is None else now)
             speed_ticks_s = (self.word(30) - self.position) / self.tau_s
         elif self.table[24] and self.table[46]:
             direction = 1.0 if self.word(30) > self.position else -1.0
@@ -131,11 +138,12 @@ class Servo:
     def error_byte(self) -> int:
         return (ERR_ANGLE if self.angle_error else 0) | (ERR_OVERLOAD if self.overload else 0)
 
-    def write(self, address: int, data: bytes) -> None:
-        """Apply a write; a goal outside the angle limits sets the error bit instead."""
+    def write(self, address: int, data: bytes, now: float | None = None) -> None:
+        """Apply a write at ``now`` (default: this moment); a goal outside the angle limits
+        sets the error bit instead."""
         end = address + len(data)
         if self.tau_s is not None and address <= 31 and end > 30:
-            now = time.monotonic()
+            now = time.monotonic() if now is None else now
             self.p0 = self.first_order(now) if self.table[24] else self.position
             self.position = self.p0
             self.t_goal = now
@@ -193,6 +201,7 @@ class AX12Bus:
         limits: dict[int, tuple[int, int]] | None = None,
         drop_after_syncs: int | None = None,
         overload_after_syncs: tuple[int, int] | None = None,
+        silent_after_syncs: tuple[tuple[int, ...], int] | None = None,
         time_scale: float = 20.0,
         tau_s: float | None = None,
     ) -> None:
@@ -207,6 +216,10 @@ class AX12Bus:
         self.time_scale = time_scale
         self.drop_after_syncs = drop_after_syncs
         self.overload_after_syncs = overload_after_syncs
+        self.silent_after_syncs = silent_after_syncs
+        self._muted: set[int] = set()
+        self._bytes_in = 0
+        self._answers: list[tuple[float, int, int, bytes]] = []
         self._received: list[Received] = []
         self._bad_checksums = 0
         self._dropped = False
@@ -261,6 +274,9 @@ class AX12Bus:
         return {
             "received": list(self._received),
             "bad_checksums": self._bad_checksums,
+            "bytes_in": self._bytes_in,
+            "answers": list(self._answers),
+            "muted": sorted(self._muted),
             "dropped": self._dropped,
             "torque": {i: s.table[24] for i, s in self.servos.items()},
             "goals": {i: s.word(30) for i, s in self.servos.items()},
@@ -278,6 +294,21 @@ class AX12Bus:
     def dropped(self) -> bool:
         """True once the port was made to vanish (drop_after_syncs)."""
         return self._ask("state")["dropped"]
+
+    @property
+    def bytes_in(self) -> int:
+        """Bytes that reached the bus (read from the pty master), packets or not."""
+        return self._ask("state")["bytes_in"]
+
+    @property
+    def answers(self) -> list[tuple[float, int, int, bytes]]:
+        """Every READ answered: (time of the reading, servo ID, address, data sent)."""
+        return self._ask("state")["answers"]
+
+    @property
+    def muted(self) -> list[int]:
+        """The servos that went silent (silent_after_syncs)."""
+        return self._ask("state")["muted"]
 
     @property
     def bad_checksums(self) -> int:
@@ -356,6 +387,7 @@ class AX12Bus:
             except OSError:
                 self._drop()
                 continue
+            self._bytes_in += len(chunk)
             buffer += chunk
             while not self._dropped:
                 packet = self._take_packet(buffer)
@@ -395,7 +427,8 @@ class AX12Bus:
 
     def _handle(self, servo_id: int, instruction: int, params: bytes, ok: bool, raw: bytes) -> None:
         with self.lock:
-            self._received.append(Received(time.monotonic(), servo_id, instruction, params, raw))
+            arrived = time.monotonic()  # a SYNC WRITE's goals apply at this very time
+            self._received.append(Received(arrived, servo_id, instruction, params, raw))
             if self._armed and instruction == self._armed[2]:
                 seen = sum(1 for r in self._received if r.instruction == instruction)
                 if seen == self._armed[3]:
@@ -412,11 +445,13 @@ class AX12Bus:
                 groups = params[2:]
                 for k in range(0, len(groups) - length, length + 1):
                     target = self.servos.get(groups[k])
-                    if target is not None:
-                        target.write(address, bytes(groups[k + 1 : k + 1 + length]))
+                    if target is not None and target.servo_id not in self._muted:
+                        target.write(address, bytes(groups[k + 1 : k + 1 + length]), arrived)
                 syncs = sum(1 for r in self._received if r.instruction == 0x83)
                 if self.overload_after_syncs and syncs >= self.overload_after_syncs[1]:
                     self.servos[self.overload_after_syncs[0]].overload = True
+                if self.silent_after_syncs and syncs >= self.silent_after_syncs[1]:
+                    self._muted |= set(self.silent_after_syncs[0])
                 if self.drop_after_syncs is not None and syncs >= self.drop_after_syncs:
                     self._drop()
                 return
@@ -424,15 +459,18 @@ class AX12Bus:
                 list(self.servos.values()) if servo_id == 0xFE else [self.servos.get(servo_id)]
             )
             for servo in targets:
-                if servo is None:
-                    continue  # nobody with that ID: silence
+                if servo is None or servo.servo_id in self._muted:
+                    continue  # nobody with that ID (or gone silent): silence
                 if instruction == 0x01:  # PING
                     pass
                 elif instruction == 0x02:  # READ address, length
-                    servo.refresh()
+                    now = time.monotonic()
+                    servo.refresh(now)
                     address, length = params[0], params[1]
                     if servo_id != 0xFE:
-                        self._reply(servo, bytes(servo.table[address : address + length]))
+                        data = bytes(servo.table[address : address + length])
+                        self._answers.append((now, servo.servo_id, address, data))
+                        self._reply(servo, data)
                     continue
                 elif instruction == 0x03:  # WRITE address, data...
                     servo.write(params[0], params[1:])

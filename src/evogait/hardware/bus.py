@@ -17,7 +17,14 @@ messages); playback takes the plan's robot, which must be the bus'. Safety rules
 - one servo per cycle is read back as a health check (it must answer, without error
   bits);
 - torque goes off on all servos (0 to address 24) on Ctrl-C, on any error and at the
-  end, unless asked to hold.
+  end, unless asked to hold;
+- every wait is bounded: the baud rate and the latency timer are checked when the Bus is
+  made (a NaN latency would make every status-packet timeout NaN, i.e. never), a status
+  packet is awaited at most ``packet_timeout_ms`` (under 1 s), a whole exchange at most
+  twice that plus ``EXCHANGE_SLACK_MS`` (the SDK's own loops skip garbage and packets of
+  other IDs without looking at the clock), a write to the port at most ``WRITE_TIMEOUT_S``,
+  and the ramp at most 1.5 x its travel time + 2 s; a servo that stops answering ends
+  playback with one line of error, torque switched off.
 
 Recording (``evogait record``) is playback with a ``PlaybackObserver``: it is told of
 every gait row sent and is handed the waits between rows, in which it may read servos;
@@ -27,6 +34,8 @@ it never sends motion commands and must return by the time the next row is due.
 from __future__ import annotations
 
 import contextlib
+import math
+import numbers
 import os
 import threading
 import time
@@ -38,6 +47,7 @@ import numpy as np
 
 from evogait.hardware.calibration import Calibration, describe_servo
 from evogait.hardware.errors import (
+    BusSettingsError,
     ConnectionLostError,
     HardwareError,
     PlaybackInterruptedError,
@@ -62,6 +72,19 @@ ADDR_PRESENT_POSITION = 36
 PROTOCOL_VERSION = 1.0
 DEFAULT_BAUD = 1_000_000
 DEFAULT_LATENCY_MS = 16  # USB latency timer of FTDI-based adapters (USB2Dynamixel, U2D2)
+LATENCY_RANGE_MS = (1.0, 255.0)
+"""The FTDI latency timer's range."""
+BAUD_RATES = (
+    9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600,
+    1_000_000, 1_152_000, 2_000_000, 2_500_000, 3_000_000, 3_500_000, 4_000_000,
+)  # fmt: skip
+"""The baud rates the SDK's port opens at."""
+MAX_STATUS_BYTES = 255 + 4
+"""The longest Protocol 1.0 status packet: LEN is one byte, plus header, ID and LEN."""
+EXCHANGE_SLACK_MS = 20.0
+"""Added to twice the packet timeout: the most one request/response exchange may take."""
+WRITE_TIMEOUT_S = 1.0
+"""The most a write to the port may block (the adapter or the pty stops taking bytes)."""
 RAMP_TOLERANCE_TICKS = 20  # how close the ramp must get (gravity load leaves an error)
 RAMP_POLL_S = 0.1
 COMPLIANCE_SLOPES = (2, 4, 8, 16, 32, 64, 128)
@@ -96,6 +119,39 @@ def _sdk() -> Any:
     return dynamixel_sdk
 
 
+def check_bus_settings(baud: object, latency_ms: object) -> tuple[int, float]:
+    """(baud, latency_ms) as int and float; BusSettingsError (one line) unless ``baud`` is
+    one of BAUD_RATES and ``latency_ms`` a finite number in LATENCY_RANGE_MS."""
+    if isinstance(baud, bool) or not isinstance(baud, numbers.Real):
+        raise BusSettingsError(f"baud must be a whole number, got {baud!r:.40}")
+    if not math.isfinite(float(baud)) or float(baud) not in BAUD_RATES:
+        raise BusSettingsError(
+            f"baud {baud!r:.40} is not one the SDK opens a port at "
+            f"({', '.join(map(str, BAUD_RATES))})"
+        )
+    low, high = LATENCY_RANGE_MS
+    if isinstance(latency_ms, bool) or not isinstance(latency_ms, numbers.Real):
+        raise BusSettingsError(f"latency_ms must be a number of ms, got {latency_ms!r:.40}")
+    latency = float(latency_ms)
+    if not (math.isfinite(latency) and low <= latency <= high):
+        raise BusSettingsError(
+            f"latency_ms must be a finite number in {low:g}..{high:g} (the USB latency "
+            f"timer), got {latency_ms!r:.40}"
+        )
+    return int(baud), latency
+
+
+def packet_timeout_ms(baud: int, latency_ms: float, packet_length: int) -> float:
+    """How long a status packet of ``packet_length`` bytes is awaited: its transfer time
+    (10 bits a byte) + 2 x latency + 2 ms; finite and under 1 s for checked settings."""
+    length = min(max(int(packet_length), 0), MAX_STATUS_BYTES)
+    return 10_000.0 / baud * length + 2.0 * latency_ms + 2.0
+
+
+class _ExchangeTimeoutError(Exception):
+    """An exchange ran past its bound (raised inside the SDK's receive loop)."""
+
+
 def describe_error_bits(error: int) -> str:
     """'overload error, angle limit error' for a status packet's error byte."""
     return ", ".join(text for bit, text in ERROR_BITS.items() if error & (1 << bit))
@@ -116,10 +172,9 @@ class Bus:
         latency_ms: float = DEFAULT_LATENCY_MS,
         robot: RobotSpec | None = None,
     ) -> None:
+        self.baud, self.latency_ms = check_bus_settings(baud, latency_ms)  # before anything
         self.robot = robot or default_robot()
         self.port_name = port
-        self.baud = int(baud)
-        self.latency_ms = float(latency_ms)
         self._sdk = _sdk()
         self._port: Any = None
         self._packet: Any = None
@@ -133,15 +188,35 @@ class Bus:
                 f"port {self.port_name} does not exist (is the USB2Dynamixel/U2D2 plugged in? "
                 "see ls /dev/ttyUSB* /dev/ttyACM*)"
             )
-        latency_ms = self.latency_ms
+        baud, latency_ms = self.baud, self.latency_ms
 
         class PortHandler(self._sdk.PortHandler):  # type: ignore[name-defined,misc]
-            """The SDK's port with this bus' latency: a status packet is awaited
-            2 x latency + 2 ms plus its transfer time (the SDK fixes latency at 16 ms)."""
+            """The SDK's port, bounded: a status packet is awaited ``packet_timeout_ms``
+            (this bus' latency; the SDK fixes it at 16 ms), a whole exchange at most twice
+            that + EXCHANGE_SLACK_MS, on the monotonic clock (the SDK's is time.time())."""
+
+            exchange_end_ms: float | None = None
+
+            def getCurrentTime(self) -> float:  # noqa: N802
+                return time.monotonic() * 1000.0
 
             def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802
+                self.setPacketTimeoutMillis(packet_timeout_ms(baud, latency_ms, packet_length))
+
+            def setPacketTimeoutMillis(self, msec: float) -> None:  # noqa: N802
+                bound = packet_timeout_ms(baud, latency_ms, MAX_STATUS_BYTES)
+                msec = float(msec)
+                msec = min(msec, bound) if math.isfinite(msec) and msec > 0 else bound
                 self.packet_start_time = self.getCurrentTime()
-                self.packet_timeout = self.tx_time_per_byte * packet_length + latency_ms * 2.0 + 2.0
+                self.packet_timeout = msec
+                self.exchange_end_ms = self.packet_start_time + 2.0 * msec + EXCHANGE_SLACK_MS
+
+            def readPort(self, length: int) -> Any:  # noqa: N802
+                end = self.exchange_end_ms
+                if end is not None and self.getCurrentTime() > end:
+                    self.exchange_end_ms = None
+                    raise _ExchangeTimeoutError
+                return super().readPort(length)
 
         self._port = PortHandler(self.port_name)
         self._packet = self._sdk.PacketHandler(PROTOCOL_VERSION)
@@ -154,6 +229,11 @@ class Bus:
             raise PortError(
                 f"cannot open port {self.port_name} at {self.baud} bps (unsupported baud rate?)"
             )
+        try:
+            self._port.ser.write_timeout = WRITE_TIMEOUT_S
+        except Exception as error:  # serial.SerialException
+            self.close()
+            raise PortError(f"cannot set up port {self.port_name}: {_reason(error)}") from None
         return self
 
     def close(self) -> None:
@@ -186,7 +266,7 @@ class Bus:
             raise ConnectionLostError(
                 f"connection to {self.port_name} lost during {what}: {_reason(error)}"
             ) from None
-        except (IndexError, ValueError, TypeError):
+        except (IndexError, ValueError, TypeError, _ExchangeTimeoutError):
             self._port.is_using = False
             return glitch
 
@@ -473,27 +553,28 @@ def ramp_to_start(
     speeds = ramp_speeds(present, target, ramp_speed)
     _stop_check(stop)  # the last moment before the first motion command
     bus.sync_write(target, speeds, calibration=plan.calibration, time_s=float(plan.times_s[0]))
-    travel_s = ramp_duration_ms(present, target, ramp_speed) / 1000.0
-    deadline = time.monotonic() + 1.5 * travel_s + 2.0
+    travel_s = ramp_duration_ms(present, target, ramp_speed) / 1000.0  # whole ms: finite
     start = time.monotonic()
-    while True:
-        if stop.is_set():
-            return speeds, time.monotonic() - start
+    deadline = start + 1.5 * travel_s + 2.0
+    servo_ids = plan.robot.servo_ids
+    # Bounded: each poll is a sleep and len(servo_ids) bounded reads, and the loop ends
+    # (or raises) at the first poll past the deadline.
+    while not stop.is_set():
         time.sleep(RAMP_POLL_S)
-        servo_ids = plan.robot.servo_ids
         now_pose = np.empty(len(servo_ids), dtype=int)
         for i, servo_id in enumerate(servo_ids):
             now_pose[i], error = bus.read_word(servo_id, ADDR_PRESENT_POSITION)
             _check_status(bus, servo_id, error, "while moving to the first pose")
         off = np.abs(now_pose - target)
         if off.max() <= RAMP_TOLERANCE_TICKS:
-            return speeds, time.monotonic() - start
+            break
         if time.monotonic() > deadline:
             i = int(np.argmax(off))
             raise ServoError(
                 f"{bus.describe(servo_ids[i])} did not reach the first pose within "
                 f"{deadline - start:.1f} s (at {now_pose[i]}, goal {target[i]}): is it blocked?"
             )
+    return speeds, time.monotonic() - start
 
 
 def play_gait(

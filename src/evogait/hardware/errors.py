@@ -33,6 +33,10 @@ class MotionFileError(HardwareError, InputError):
     """A RoboPlus Motion (.mtn) file cannot be read or written."""
 
 
+class BusSettingsError(HardwareError, InputError):
+    """A bus setting (baud rate, USB latency timer) is not a finite number in its range."""
+
+
 class PortError(HardwareError):
     """The serial port does not exist or cannot be opened."""
 
