@@ -54,8 +54,22 @@ KINDS = ("gait", "step")
 SLOPES = (2, 4, 8, 16, 32, 64, 128)
 MAX_RECORDING_BYTES = 256 * 1024 * 1024
 """Largest recording file read (an hour of 18 servos at 50 Hz is about 60 MB)."""
-MAX_ROWS = 2_000_000
-"""Most goal or sample rows."""
+MAX_ROWS = 10_000_000
+"""Most goal or sample rows. No saved recording reaches it: ``save_recording`` writes at
+least 27 bytes a sample row (time, position, speed, load, voltage), so a file within
+MAX_RECORDING_BYTES holds under 10 million; a real bus reads one servo at most some
+1,000 times a second (a 1 ms USB latency timer), 3.6 million in an hour."""
+MAX_TIME_S = 86_400.0
+"""Latest time in a recording, s from its first goal: a day. No real recording reaches
+it: ``evogait record`` reads as fast as the bus allows (40 full samples/s and more), so
+its file passes MAX_RECORDING_BYTES within a few hours."""
+SIGNED_MAX = 1023
+"""Present speed and load (addresses 38, 40): a 10-bit magnitude and a direction bit."""
+VOLTAGE_MAX_V = 25.5
+"""Present voltage (address 42): one byte of tenths of a volt."""
+MASS_RANGE_KG = (0.1, 10.0)
+MAX_NUMBER = 2.0**53
+"""Largest magnitude of a number in ``calibration`` and ``settings`` (exact as a float)."""
 
 
 class RecordingError(HardwareError, InputError):
@@ -111,53 +125,111 @@ def _ids(value: Any, name: str, robot: str) -> tuple[int, ...]:
         or any(isinstance(v, bool) or not isinstance(v, int | np.integer) for v in value)
     ):
         raise _fail(name, "must be a non-empty list of servo IDs")
+    if len(value) > len(known):
+        raise _fail(name, f"must be distinct servo IDs of {robot}")
     out = tuple(int(v) for v in value)
     if len(set(out)) != len(out) or not set(out) <= known:
         raise _fail(name, f"must be distinct servo IDs of {robot}")
     return out
 
 
-def _array(value: Any, name: str, shape: tuple[int | None, ...], nullable: bool = False):
-    """A float array of ``shape`` (None = any length) with finite values (NaN if nullable)."""
+def _show(value: Any) -> str:
+    """A value for a message: its repr, cut to 40 characters."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+_NUMBER_TYPES = (int, float, np.integer, np.floating)
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, _NUMBER_TYPES) and not isinstance(x, bool | np.bool_)
+
+
+def _array(
+    value: Any,
+    name: str,
+    shape: tuple[int | None, ...],
+    bounds: tuple[float, float],
+    nullable: bool = False,
+    what: str = "",
+):
+    """A float array of ``shape`` (None = any length) of numbers within ``bounds`` (null
+    = NaN if ``nullable``); None if ``value`` is None. RecordingError (one line) else,
+    saying the field ``must be {what}`` for a number out of bounds."""
+    what = what or f"numbers within {bounds[0]:g}..{bounds[1]:g}"
     if value is None:
         return None
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not isinstance(value, list | tuple):
+        raise _fail(name, "must be an array of numbers")
+    if len(value) > MAX_ROWS:
+        raise _fail(name, f"has more than {MAX_ROWS} rows")
+    if len(shape) == 1:
+        if not all(_is_number(x) for x in value):
+            raise _fail(name, "must be an array of numbers")
+        rows = value
+    else:
+        if not all(isinstance(row, list | tuple) for row in value) or not all(
+            _is_number(x) or (nullable and x is None) for row in value for x in row
+        ):
+            raise _fail(name, "must be an array of rows of numbers")
+        rows = [[math.nan if x is None else x for x in row] for row in value] if nullable else value
     try:
-        arr = np.array(
-            [[math.nan if x is None else x for x in row] for row in value]
-            if len(shape) == 2 and nullable
-            else value,
-            dtype=float,
-        )
+        arr = np.array(rows, dtype=float)
+    except OverflowError:
+        raise _fail(name, f"must be {what}") from None
     except (TypeError, ValueError):
         raise _fail(name, "must be an array of numbers") from None
     if arr.ndim != len(shape) or any(
         s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)
     ):
         raise _fail(name, f"has shape {arr.shape}, expected {tuple(shape)}")
-    if arr.shape[0] > MAX_ROWS:
-        raise _fail(name, f"has more than {MAX_ROWS} rows")
     bad = ~np.isfinite(arr) & ~(np.isnan(arr) if nullable else False)
     if bad.any():
         raise _fail(name, "must be finite")
+    with np.errstate(invalid="ignore"):
+        if (arr < bounds[0]).any() or (arr > bounds[1]).any():
+            raise _fail(name, f"must be {what}")
     return arr
 
 
+def _check_free_form(value: Any, name: str) -> None:
+    """``calibration`` and ``settings``: JSON objects whose numbers are finite and at most
+    MAX_NUMBER in magnitude (walked without recursion)."""
+    if not isinstance(value, dict):
+        raise _fail(name, "must be an object")
+    stack = [value]
+    while stack:
+        item = stack.pop()
+        children = item.values() if isinstance(item, dict) else item
+        for child in children:
+            if isinstance(child, dict | list | tuple):
+                stack.append(child)
+            elif _is_number(child) and not abs(child) <= MAX_NUMBER:  # NaN fails too
+                raise _fail(name, f"numbers must be finite, at most {MAX_NUMBER:g} in magnitude")
+
+
 def check_recording(rec: Recording) -> None:
-    """Refuse (one line) a recording whose fields do not fit together."""
-    if rec.robot not in ROBOTS:
-        raise _fail("robot", f"unknown robot {rec.robot!r}")
-    if rec.kind not in KINDS:
-        raise _fail("kind", f"must be one of {', '.join(KINDS)}, got {rec.kind!r}")
+    """Refuse (one line) a recording whose fields do not fit together or hold a number
+    out of its field's range (module docstring; the MAX_* bounds)."""
+    if not isinstance(rec.robot, str) or rec.robot not in ROBOTS:
+        raise _fail("robot", f"unknown robot {_show(rec.robot)}")
+    if not isinstance(rec.kind, str) or rec.kind not in KINDS:
+        raise _fail("kind", f"must be one of {', '.join(KINDS)}, got {_show(rec.kind)}")
     g, s = rec.goal_t_s.shape[0], rec.sample_t_s.shape[0]
     if g < 1 or s < 1:
         raise _fail("goal_t_s", "a recording needs at least one goal and one sample")
+    if g > MAX_ROWS or s > MAX_ROWS:
+        raise _fail("goal_t_s" if g > MAX_ROWS else "sample_t_s", f"has more than {MAX_ROWS} rows")
+    if rec.goal_t_s.shape != (g,):
+        raise _fail("goal_t_s", f"has shape {rec.goal_t_s.shape}, expected ({g},)")
     if rec.goal_ticks.shape != (g, len(rec.servo_ids)):
         raise _fail(
             "goal_ticks", f"has shape {rec.goal_ticks.shape}, expected ({g}, {len(rec.servo_ids)})"
         )
-    if rec.goal_slope.shape != (g,) or not set(np.unique(rec.goal_slope).astype(int)) <= set(
-        SLOPES
-    ):
+    if rec.goal_slope.shape != (g,) or not np.isin(rec.goal_slope, SLOPES).all():
         raise _fail(
             "goal_slope", f"must be one AX-12 slope ({', '.join(map(str, SLOPES))}) per goal row"
         )
@@ -166,13 +238,36 @@ def check_recording(rec: Recording) -> None:
         arr = getattr(rec, name)
         if arr is not None and arr.shape != (s, k):
             raise _fail(name, f"has shape {arr.shape}, expected ({s}, {k})")
-    for name, arr in (("goal_ticks", rec.goal_ticks), ("position_ticks", rec.position_ticks)):
-        if (arr < 0).any() or (arr > TICKS_MAX).any() or (arr != np.round(arr)).any():
-            raise _fail(name, f"must be whole ticks 0..{TICKS_MAX}")
+    for name in ("goal_t_s", "sample_t_s"):
+        arr = getattr(rec, name)
+        if not np.isfinite(arr).all() or (arr < 0).any() or (arr > MAX_TIME_S).any():
+            raise _fail(name, f"times must be 0..{MAX_TIME_S:g} s")
+    whole = (
+        ("goal_ticks", rec.goal_ticks, 0, TICKS_MAX),
+        ("position_ticks", rec.position_ticks, 0, TICKS_MAX),
+        ("speed", rec.speed, -SIGNED_MAX, SIGNED_MAX),
+        ("load", rec.load, -SIGNED_MAX, SIGNED_MAX),
+    )
+    for name, arr, lo, hi in whole:
+        if arr is None:
+            continue
+        if (
+            not np.isfinite(arr).all()
+            or (arr < lo).any()
+            or (arr > hi).any()
+            or (arr != np.round(arr)).any()
+        ):
+            what = "ticks" if name.endswith("ticks") else "register units"
+            raise _fail(name, f"must be whole {what} {lo}..{hi}")
+    if rec.voltage_v is not None:
+        v = rec.voltage_v[~np.isnan(rec.voltage_v)]
+        if not np.isfinite(v).all() or (v < 0).any() or (v > VOLTAGE_MAX_V).any():
+            raise _fail("voltage_v", f"must be 0..{VOLTAGE_MAX_V:g} V or null")
     if (np.diff(rec.goal_t_s) < 0).any() or (np.diff(rec.sample_t_s.ravel()) < 0).any():
         raise _fail("goal_t_s", "times must not decrease")
-    if rec.mass_kg is not None and not 0.1 <= rec.mass_kg <= 10.0:
-        raise _fail("mass_kg", f"must be 0.1..10 kg, got {rec.mass_kg}")
+    lo, hi = MASS_RANGE_KG
+    if rec.mass_kg is not None and not lo <= rec.mass_kg <= hi:  # NaN fails too
+        raise _fail("mass_kg", f"must be {lo:g}..{hi:g} kg, got {_show(rec.mass_kg)}")
 
 
 def recording_to_dict(rec: Recording) -> dict[str, Any]:
@@ -214,38 +309,59 @@ _KEYS = {
 
 
 def recording_from_dict(doc: Any) -> Recording:
-    """Validate a recording document; RecordingError (one line) if it cannot be used."""
+    """Validate a recording document; RecordingError (one line) if it cannot be used.
+
+    Every number is bounded before it is used: times 0..MAX_TIME_S, ticks 0..TICKS_MAX,
+    speed and load within SIGNED_MAX, voltage 0..VOLTAGE_MAX_V, the mass within
+    MASS_RANGE_KG, and those of ``calibration`` and ``settings`` within MAX_NUMBER.
+    """
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise RecordingError(f"recording: not an evogait recording (format {FORMAT!r} expected)")
-    if doc.get("format_version") != FORMAT_VERSION:
-        raise _fail("format_version", f"{doc.get('format_version')!r} is not {FORMAT_VERSION}")
+    version = doc.get("format_version")
+    if isinstance(version, bool) or version != FORMAT_VERSION:
+        raise _fail("format_version", f"{_show(version)} is not {FORMAT_VERSION}")
     unknown = set(doc) - _KEYS
     if unknown:
-        raise _fail(sorted(unknown)[0], "unknown key")
+        raise _fail(_show(sorted(unknown)[0]), "unknown key")
     robot = doc.get("robot")
     if not isinstance(robot, str) or robot not in ROBOTS:
-        raise _fail("robot", f"unknown robot {robot!r}")
+        raise _fail("robot", f"unknown robot {_show(robot)}")
+    kind = doc.get("kind")
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise _fail("kind", f"must be one of {', '.join(KINDS)}, got {_show(kind)}")
     servo_ids = _ids(doc.get("servo_ids"), "servo_ids", robot)
     sampled_ids = _ids(doc.get("sampled_ids"), "sampled_ids", robot)
-    goal_t = _array(doc.get("goal_t_s"), "goal_t_s", (None,))
-    sample_t = _array(doc.get("sample_t_s"), "sample_t_s", (None, len(sampled_ids)))
+    times = {"bounds": (0.0, MAX_TIME_S), "what": f"times 0..{MAX_TIME_S:g} s"}
+    goal_t = _array(doc.get("goal_t_s"), "goal_t_s", (None,), **times)
+    sample_t = _array(doc.get("sample_t_s"), "sample_t_s", (None, len(sampled_ids)), **times)
     if goal_t is None or sample_t is None:
         raise _fail("goal_t_s", "goal_t_s and sample_t_s are required")
     g, s, k = goal_t.shape[0], sample_t.shape[0], len(sampled_ids)
-    goal_ticks = _array(doc.get("goal_ticks"), "goal_ticks", (g, len(servo_ids)))
-    slope = _array(doc.get("goal_slope"), "goal_slope", (g,))
-    position = _array(doc.get("position_ticks"), "position_ticks", (s, k))
+    ticks = {"bounds": (0, TICKS_MAX), "what": f"whole ticks 0..{TICKS_MAX}"}
+    goal_ticks = _array(doc.get("goal_ticks"), "goal_ticks", (g, len(servo_ids)), **ticks)
+    slope = _array(
+        doc.get("goal_slope"),
+        "goal_slope",
+        (g,),
+        (min(SLOPES), max(SLOPES)),
+        what=f"one AX-12 slope ({', '.join(map(str, SLOPES))}) per goal row",
+    )
+    position = _array(doc.get("position_ticks"), "position_ticks", (s, k), **ticks)
     if goal_ticks is None or slope is None or position is None:
         raise _fail("goal_ticks", "goal_ticks, goal_slope and position_ticks are required")
     mass = doc.get("mass_kg")
-    if mass is not None and (isinstance(mass, bool) or not isinstance(mass, int | float)):
-        raise _fail("mass_kg", "must be a number or null")
+    if mass is not None:
+        lo, hi = MASS_RANGE_KG
+        if not _is_number(mass):
+            raise _fail("mass_kg", "must be a number or null")
+        if not lo <= mass <= hi:  # exact for any int, NaN fails
+            raise _fail("mass_kg", f"must be {lo:g}..{hi:g} kg, got {_show(mass)}")
     for key in ("calibration", "settings"):
-        if not isinstance(doc.get(key, {}), dict):
-            raise _fail(key, "must be an object")
+        _check_free_form(doc.get(key, {}), key)
+    signed = {"bounds": (-SIGNED_MAX, SIGNED_MAX), "what": f"whole register units +-{SIGNED_MAX}"}
     return Recording(
         robot=robot,
-        kind=str(doc.get("kind")),
+        kind=kind,
         servo_ids=servo_ids,
         sampled_ids=sampled_ids,
         goal_t_s=goal_t,
@@ -253,9 +369,16 @@ def recording_from_dict(doc: Any) -> Recording:
         goal_slope=_int_or_none(slope, "goal_slope"),
         sample_t_s=sample_t,
         position_ticks=_int_or_none(position, "position_ticks"),
-        speed=_int_or_none(_array(doc.get("speed"), "speed", (s, k)), "speed"),
-        load=_int_or_none(_array(doc.get("load"), "load", (s, k)), "load"),
-        voltage_v=_array(doc.get("voltage_v"), "voltage_v", (s, k), nullable=True),
+        speed=_int_or_none(_array(doc.get("speed"), "speed", (s, k), **signed), "speed"),
+        load=_int_or_none(_array(doc.get("load"), "load", (s, k), **signed), "load"),
+        voltage_v=_array(
+            doc.get("voltage_v"),
+            "voltage_v",
+            (s, k),
+            (0.0, VOLTAGE_MAX_V),
+            nullable=True,
+            what=f"0..{VOLTAGE_MAX_V:g} V or null",
+        ),
         mass_kg=None if mass is None else float(mass),
         calibration=doc.get("calibration", {}),
         settings=doc.get("settings", {}),
