@@ -13,6 +13,10 @@ other parameter come from the candidate robot. The simulated joint angles, recor
 every physics step, are interpolated at the recorded sample times and compared with
 the recorded positions: ``replay_error`` is the RMS over sampled servos and samples,
 in ticks.
+
+A replay is bounded like every simulation of evogait: all its segments together, their
+settles included, simulate at most ``sim.config.MAX_SIMULATED_S`` (an hour), and a
+recording has at most MAX_SEGMENTS segments; ``segments`` refuses more, one line.
 """
 
 from __future__ import annotations
@@ -26,12 +30,18 @@ from evogait import units
 from evogait.hardware.recording import Recording, RecordingError
 from evogait.robot import get_robot, pose
 from evogait.robot.params import RobotParams
+from evogait.sim.config import MAX_SIMULATED_S
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
 
 SETTLE_S = {"gait": 0.5, "step": 0.3}
 """Time the robot holds a segment's first goal row before it starts (s): standing on
 the floor for a gait, hanging on the stand for a step test."""
+MAX_SEGMENTS = 10_000
+"""Most segments (runs of one compliance slope) of a recording. No real recording
+reaches it within the hour a replay may simulate: ``evogait record --test step`` changes
+the slope once per block of 1 + 4 x steps rows held >= 100 ms, at most every 0.5 s, so
+7,200 times an hour (and 10,000 settles alone would simulate 3,000 s)."""
 UNSTABLE_PENALTY_TICKS = 1000.0
 """Error of a sample the simulation never reached (unstable physics)."""
 
@@ -72,34 +82,50 @@ class Segment:
 
 
 def segments(rec: Recording) -> list[Segment]:
-    """The recording cut into segments (module docstring); RecordingError if none is usable."""
+    """The recording cut into segments (module docstring); RecordingError (one line) if
+    none is usable, or if it has more than MAX_SEGMENTS or its replay would simulate more
+    than MAX_SIMULATED_S."""
     spec = get_robot(rec.robot)
+    if rec.kind == "gait":
+        edges = [0, len(rec.goal_t_s)]
+    else:
+        change = np.flatnonzero(np.diff(rec.goal_slope)) + 1
+        if len(change) >= MAX_SEGMENTS:
+            raise RecordingError(
+                f"recording: goal_slope: {len(change)} slope changes; a replay takes at most "
+                f"{MAX_SEGMENTS - 1}"
+            )
+        edges = [0, *change.tolist(), len(rec.goal_t_s)]
+    # The last column of a sample row is its latest read (sample times never decrease).
+    row_t = rec.sample_t_s[:, -1]
+    bounds = []
+    for i, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
+        first = int(np.searchsorted(row_t, rec.goal_t_s[a], "left"))
+        last = len(row_t) if i == len(edges) - 2 else int(np.searchsorted(row_t, rec.goal_t_s[b]))
+        if first < last:
+            bounds.append((a, b, first, last))
+    if not bounds:
+        raise RecordingError("recording: sample_t_s: no sample after the first goal")
+    settle = SETTLE_S[rec.kind]
+    simulated = sum(settle + row_t[last - 1] - rec.goal_t_s[a] for a, _, _, last in bounds)
+    if simulated > MAX_SIMULATED_S:
+        raise RecordingError(
+            f"recording: sample_t_s: a replay would simulate {simulated:.1f} s "
+            f"({len(bounds)} segments); at most {MAX_SIMULATED_S:g} s: cut the recording"
+        )
     goal_cols = spec.index(np.array(rec.servo_ids))
     sampled = spec.index(np.array(rec.sampled_ids))
     rest = pose.ready_pose_rad(spec)
     goals = np.tile(rest, (len(rec.goal_t_s), 1))
     goals[:, goal_cols] = units.ticks_to_rad(rec.goal_ticks, np.array(rec.servo_ids), robot=spec)
     position = units.ticks_to_rad(rec.position_ticks, np.array(rec.sampled_ids), robot=spec)
-    if rec.kind == "gait":
-        bounds = [(0, len(rec.goal_t_s))]
-    else:
-        change = np.flatnonzero(np.diff(rec.goal_slope)) + 1
-        edges = [0, *change.tolist(), len(rec.goal_t_s)]
-        bounds = list(zip(edges[:-1], edges[1:], strict=True))
     out = []
-    for i, (a, b) in enumerate(bounds):
+    for a, b, first, last in bounds:
         t0 = float(rec.goal_t_s[a])
-        t1 = float(rec.goal_t_s[b]) if b < len(rec.goal_t_s) else np.inf
-        row_t = rec.sample_t_s.max(axis=1)
-        rows = (row_t >= t0) & (row_t < t1) if i < len(bounds) - 1 else row_t >= t0
-        if not rows.any():
-            continue
-        t = rec.sample_t_s[rows] - t0
+        t = rec.sample_t_s[first:last] - t0
         gait = ReplayGait(rec.goal_t_s[a:b] - t0, goals[a:b], float(t.max()) + 0.01)
         slope = None if rec.kind == "gait" else int(rec.goal_slope[a])
-        out.append(Segment(gait, rec.kind == "step", slope, t, position[rows], sampled))
-    if not out:
-        raise RecordingError("recording: sample_t_s: no sample after the first goal")
+        out.append(Segment(gait, rec.kind == "step", slope, t, position[first:last], sampled))
     return out
 
 
