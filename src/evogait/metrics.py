@@ -389,8 +389,8 @@ def play_time(traj: Trajectory) -> float:
 
     A fall ends the walk early but not this time: the per-unit-time fitness divides by it.
     """
-    play = traj.extra.get("play_s")
-    return float(play) if play else float(traj.num_cycles * traj.period_s)
+    play = traj.extra.get("play_s")  # 0.0 is a time played, not a missing one
+    return float(play) if play is not None else float(traj.num_cycles * traj.period_s)
 
 
 MetricFn = Callable[["Trajectory", float], float]

@@ -16,9 +16,14 @@ writes one; every command that takes ``--robot`` reads it. Layout (TOML):
 ``[servo]`` takes any ``ServoParams`` field but ``moving_speed`` (a setting of each
 command, ``--moving-speed``); ``[body]`` any ``RobotParams`` field but ``mass_kg``
 (``--mass`` and the stages), ``name`` (``robot``), ``servo``, ``sim_dt`` (a run
-setting) and ``disturbance`` (a test condition, not the robot). Each value is checked
-for its field's type, finite, within ``BOUNDS``, and by building the parameters. A
-run keeps the overrides themselves in its config.json (``[simulation] model``,
+setting), ``disturbance`` (a test condition, not the robot) and ``on_stand`` (the
+identification stand, which ``evogait identify`` sets for its step tests). Each value is
+checked for its field's type, finite, within ``BOUNDS``, and by building the parameters
+(``joint_slopes``: each servo ID of the robot, once). ``[made_by]`` holds TOML values
+only, finite, at most MAX_MADE_BY_DEPTH tables/arrays deep, strings of at most
+MAX_TEXT_CHARS, and the whole file written back fits MAX_ROBOT_FILE_BYTES: what one
+command reads, every command reads, and a run's copy (robot.toml) reads back the same.
+A run keeps the overrides themselves in its config.json (``[simulation] model``,
 ``RobotModel``), so a run directory never depends on the file.
 """
 
@@ -36,16 +41,26 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from pydantic import ConfigDict, Field, TypeAdapter, ValidationError, field_validator
+from pydantic import (
+    ConfigDict,
+    Field,
+    TypeAdapter,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from evogait.errors import InputError
-from evogait.robot import ROBOTS
+from evogait.gait.base import short_repr
+from evogait.robot import DEFAULT_ROBOT, ROBOTS
 from evogait.robot.params import SERVO_MODELS, RobotParams, ServoParams
 from evogait.section import Section
 
 __all__ = [
     "BOUNDS",
+    "MAX_MADE_BY_DEPTH",
     "MAX_ROBOT_FILE_BYTES",
+    "MAX_TEXT_CHARS",
     "Overrides",
     "RobotFile",
     "RobotFileError",
@@ -61,8 +76,19 @@ MAX_ROBOT_FILE_BYTES = 1_000_000
 """Largest robot file read: a few hundred bytes of parameters plus provenance."""
 NOT_SERVO = frozenset({"moving_speed"})
 """ServoParams fields a robot file may not set (a per-command setting)."""
-NOT_BODY = frozenset({"mass_kg", "name", "servo", "sim_dt", "disturbance"})
+NOT_BODY = frozenset({"mass_kg", "name", "servo", "sim_dt", "disturbance", "on_stand"})
 """RobotParams fields a robot file may not set."""
+MAX_MADE_BY_DEPTH = 16
+"""Deepest nesting of tables and arrays in ``[made_by]`` (identify writes 2)."""
+MAX_TEXT_CHARS = 65_536
+"""Longest string (or key) in ``[made_by]``: a command line naming many recordings."""
+_INT64 = (-(2**63), 2**63 - 1)
+"""The integers TOML holds."""
+_WHY = {
+    "on_stand": "the identification stand (torso held in the air) is for evogait "
+    "identify's step tests only",
+}
+"""Why a robot file may not set a field, where the field's name does not say."""
 
 BOUNDS: Mapping[str, Mapping[str, tuple[float, float] | None]] = {
     "servo": {
@@ -123,8 +149,13 @@ def _numbers(value: Any) -> list[float]:
     return [value] if isinstance(value, int | float) and not isinstance(value, bool) else []
 
 
-def check_table(table: str, data: Any) -> dict[str, Any]:
+def check_table(table: str, data: Any, robot: str = DEFAULT_ROBOT) -> dict[str, Any]:
     """Validated overrides of ``table`` ('servo' or 'body'); ValueError (one line) else.
+
+    Args:
+      table: 'servo' or 'body'.
+      data: the table as read.
+      robot: the robot they override (its servo IDs); a key of ``ROBOTS``.
 
     Returns:
       {field: value} with lists as tuples, each value of its field's type and bounds,
@@ -136,6 +167,8 @@ def check_table(table: str, data: Any) -> dict[str, Any]:
     for key, raw in data.items():
         adapter = _adapter(table, str(key))
         if adapter is None:
+            if key in _WHY:
+                raise ValueError(f"{key}: not set by a robot file: {_WHY[key]}")
             why = " (not set by a robot file)" if key in _EXCLUDED[table] else ""
             raise ValueError(f"{key}: unknown {table} field{why}")
         try:
@@ -151,13 +184,52 @@ def check_table(table: str, data: Any) -> dict[str, Any]:
                 raise ValueError(f"{key}: must be {bounds[0]:g}..{bounds[1]:g}, got {raw!r}")
         out[str(key)] = value
     try:
-        if table == "servo":
-            replace(ServoParams(), **out)
+        if table == "servo":  # on a robot: joint_slopes names its servo IDs
+            RobotParams(name=robot, servo=replace(ServoParams(), **out))
         else:
-            RobotParams(**out)
+            RobotParams(name=robot, **out)
     except (ValueError, TypeError) as exc:
         raise ValueError(str(exc).replace("\n", " ")) from None
     return out
+
+
+def _check_made_by(data: Any) -> Any:
+    """``data`` if it is TOML provenance (module docstring); ValueError naming the key else.
+
+    An explicit stack, so a nesting of any depth is refused without recursing into it.
+    """
+    if not isinstance(data, Mapping):
+        raise ValueError(f"must be a table, got {type(data).__name__}")
+    stack: list[tuple[str, Any, int]] = [("", data, 0)]
+    while stack:
+        where, value, depth = stack.pop()
+        name = where or "made_by"
+        if isinstance(value, Mapping | list | tuple):
+            if depth > MAX_MADE_BY_DEPTH:
+                raise ValueError(f"{name}: nested deeper than {MAX_MADE_BY_DEPTH} tables/arrays")
+            if isinstance(value, Mapping):
+                for key in value:
+                    if not isinstance(key, str) or len(key) > MAX_TEXT_CHARS:
+                        raise ValueError(f"{name}: key {short_repr(key)} is not a short string")
+                items = [(f"{where}.{k}" if where else k, v) for k, v in value.items()]
+            else:
+                items = [(f"{name}[{i}]", v) for i, v in enumerate(value)]
+            stack += [(w, v, depth + 1) for w, v in reversed(items)]  # in document order
+        elif isinstance(value, str):
+            if len(value) > MAX_TEXT_CHARS:
+                why = f"a string of {len(value)} characters; at most {MAX_TEXT_CHARS}"
+                raise ValueError(f"{name}: {why}")
+        elif isinstance(value, bool | _dt.datetime | _dt.date | _dt.time):
+            pass
+        elif isinstance(value, int):
+            if not _INT64[0] <= value <= _INT64[1]:
+                raise ValueError(f"{name}: integer {short_repr(value)} is outside 64 bits")
+        elif isinstance(value, float):
+            if not math.isfinite(value):
+                raise ValueError(f"{name}: must be finite, got {value!r}")
+        else:
+            raise ValueError(f"{name}: a {type(value).__name__} is not a TOML value")
+    return data
 
 
 @dataclass(frozen=True)
@@ -227,6 +299,23 @@ class RobotFile(RobotModel):
     def _known(cls, value: str) -> str:
         return _robot_name(value)
 
+    @field_validator("made_by", mode="before")
+    @classmethod
+    def _provenance(cls, value: Any) -> Any:
+        return _check_made_by(value)
+
+    @model_validator(mode="after")
+    def _whole(self) -> RobotFile:
+        if self.robot != DEFAULT_ROBOT and self.servo.get("joint_slopes"):
+            check_table("servo", self.servo, self.robot)  # the IDs of this file's robot
+        size = len(dumps_robot_file(self).encode())
+        if size > MAX_ROBOT_FILE_BYTES:
+            raise ValueError(
+                f"made_by: the file written back would be {size} bytes; at most "
+                f"{MAX_ROBOT_FILE_BYTES} are read"
+            )
+        return self
+
     @property
     def model(self) -> RobotModel:
         """The overrides alone (what a run's config.json records)."""
@@ -261,8 +350,8 @@ def _one_line(exc: ValidationError, source: str) -> str:
     if err["type"] == "extra_forbidden":
         msg = "unknown key"
     elif err["type"] not in ("missing",) and not isinstance(err.get("input"), Mapping):
-        msg += f", got {err.get('input')!r}"[:120]
-    return f"{source}: {loc}: {msg}".replace("\n", " ")
+        msg += f", got {short_repr(err.get('input'), 100)}"
+    return (f"{source}: {loc}: {msg}" if loc else f"{source}: {msg}").replace("\n", " ")
 
 
 def parse_robot_file(data: Any, source: str = "robot file") -> RobotFile:

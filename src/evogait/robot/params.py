@@ -106,7 +106,8 @@ class ServoParams:
     ``STIFFNESS_BY_SLOPE_NM_PER_RAD``."""
     joint_slopes: tuple[tuple[int, int], ...] = ()
     """Per servo ID, a slope that overrides ``compliance_slope`` ((id, slope) pairs,
-    e.g. from a RoboPlus page's compliance levels)."""
+    e.g. from a RoboPlus page's compliance levels); each ID at most once, and one of the
+    robot's (``RobotParams`` checks that)."""
     stiffness_scale: float = 1.0
     """Factor on the measured stiffness (the whole-robot fit scaled gains 0.75-1.08) [V]."""
     compliance_margin: int = 1
@@ -144,6 +145,10 @@ class ServoParams:
     fits to a step response (Tan: kd/I = 83 1/s); 1 = the datasheet line."""
 
     def __post_init__(self) -> None:
+        ids = [servo_id for servo_id, _ in self.joint_slopes]
+        if len(set(ids)) != len(ids):  # as a gait's compliance table (gait/file.py) refuses
+            twice = next(i for i in ids if ids.count(i) > 1)
+            raise ValueError(f"joint_slopes names servo ID {twice} twice")
         for slope in (self.compliance_slope, *(s for _, s in self.joint_slopes)):
             if slope not in STIFFNESS_BY_SLOPE_NM_PER_RAD:
                 steps = ", ".join(map(str, STIFFNESS_BY_SLOPE_NM_PER_RAD))
@@ -282,7 +287,12 @@ class RobotParams:
     the step tests of ``evogait identify``. The joint angles are then the whole qpos."""
 
     def __post_init__(self) -> None:
-        self.spec  # noqa: B018 -- an unknown robot name fails here, in one line
+        spec = self.spec  # an unknown robot name fails here, in one line
+        if self.servo.joint_slopes:
+            from evogait.gait.base import _as_id  # the servo-ID check of a gait's compliance
+
+            for servo_id, _ in self.servo.joint_slopes:
+                _as_id(servo_id, "joint_slopes", spec)
 
     @property
     def gravity(self) -> tuple[float, float, float]:

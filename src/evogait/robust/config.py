@@ -24,8 +24,10 @@ from __future__ import annotations
 
 import json
 import tomllib
+import typing
 from collections.abc import Mapping
 from pathlib import Path
+from types import MappingProxyType
 from typing import Annotated, Any
 
 from pydantic import AfterValidator, Field, ValidationError
@@ -117,6 +119,20 @@ NOISE_SEED_AFTER = "goal_noise_rad"
 ``backlash_rad`` joined)."""
 ADDED_RANGES: dict[str, tuple[float, float]] = {"backlash_rad": (0.0, 0.0)}
 """Ranges added after robust runs were written without them, with what those runs did."""
+
+
+def _bounds(name: str) -> tuple[float, float]:
+    """The (lo, hi) an interval field's ends must lie in (its ``_interval`` bounds)."""
+    (end, _) = typing.get_args(RandomiseConfig.model_fields[name].annotation)
+    limits = {type(m).__name__: m for m in typing.get_args(end)[1].metadata}
+    return (limits["Ge"].ge, limits["Le"].le)
+
+
+BOUNDS: Mapping[str, tuple[float, float]] = MappingProxyType(
+    {name: _bounds(name) for name in PARAMETERS if name != "compliance_slope"}
+)
+"""Per interval parameter, the (lo, hi) both ends of its range must lie in; the
+compliance slope's values are COMPLIANCE_SLOPES."""
 
 
 def parse_ranges(data: Any, source: str) -> RandomiseConfig:

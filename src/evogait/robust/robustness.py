@@ -19,7 +19,9 @@ from typing import Any
 import numpy as np
 
 from evogait.errors import InputError
+from evogait.evaluate.config import MAX_WORKERS
 from evogait.gait import Gait
+from evogait.gait.base import short_repr
 from evogait.metrics import speed_m_s, walked_time
 from evogait.robot.params import RobotParams
 from evogait.robust.config import PARAMETERS, RandomiseConfig
@@ -34,6 +36,8 @@ MAX_TRIALS = 10_000
 """Most random variants one test plays."""
 MAX_SWEEP_STEPS = 50
 """Most points per range in the sensitivity sweep."""
+MAX_SEED = 2**63 - 1
+"""A run config's largest seed (a TOML integer)."""
 ProgressFn = Callable[[int, int, str], None]
 """progress_fn(done, total, what): called after each rollout."""
 
@@ -61,7 +65,7 @@ def _outcome_of(m: dict[str, Any]) -> dict[str, Any]:
 def _check_cycles(gait: Gait, num_cycles: int) -> None:
     """Refuse (one line) a cycle count below 1 or longer than MAX_SIMULATED_S."""
     if isinstance(num_cycles, bool) or not isinstance(num_cycles, int) or num_cycles < 1:
-        raise InputError(f"`num_cycles` must be a positive integer, got {num_cycles!r}")
+        raise InputError(f"`num_cycles` must be a positive integer, got {short_repr(num_cycles)}")
     total_s = num_cycles * gait.period_s
     if total_s > MAX_SIMULATED_S:
         raise InputError(
@@ -108,7 +112,8 @@ def robustness(
       seed: root seed; the variants are ``sampler.variants((seed, 0, 0), trials, ...)``.
       num_cycles: gait cycles per rollout.
       sensitivity_steps: points per range in the sweep (0: no sweep).
-      num_workers: threads (None: one per CPU core); never changes a result.
+      num_workers: threads, 1..MAX_WORKERS (None: one per CPU core); never changes a
+        result.
       progress_fn: told after each rollout (on warp: once, when the batch is done).
       backend: "threads" (CPU MuJoCo) or "warp" (every rollout of the test as one batch
         of MuJoCo Warp worlds: close to, not the same as, the CPU numbers).
@@ -121,12 +126,18 @@ def robustness(
       nominal one at which the gait falls, or None) and 'per_trial' (values + outcome).
     """
     if isinstance(trials, bool) or not isinstance(trials, int) or not 1 <= trials <= MAX_TRIALS:
-        raise InputError(f"`trials` must be 1..{MAX_TRIALS}, got {trials!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InputError(f"`seed` must be a non-negative integer, got {seed!r}")
-    if not 0 <= sensitivity_steps <= MAX_SWEEP_STEPS:
+        raise InputError(f"`trials` must be 1..{MAX_TRIALS}, got {short_repr(trials)}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise InputError(f"`seed` must be a non-negative integer <= 2^63-1, got {short_repr(seed)}")
+    steps_ok = isinstance(sensitivity_steps, int) and not isinstance(sensitivity_steps, bool)
+    if not steps_ok or not 0 <= sensitivity_steps <= MAX_SWEEP_STEPS:
         raise InputError(
-            f"`sensitivity_steps` must be 0..{MAX_SWEEP_STEPS}, got {sensitivity_steps}"
+            f"`sensitivity_steps` must be 0..{MAX_SWEEP_STEPS}, got {short_repr(sensitivity_steps)}"
+        )
+    workers_ok = isinstance(num_workers, int) and not isinstance(num_workers, bool)
+    if num_workers is not None and not (workers_ok and 1 <= num_workers <= MAX_WORKERS):
+        raise InputError(
+            f"`num_workers` must be 1..{MAX_WORKERS} or None, got {short_repr(num_workers)}"
         )
     _check_cycles(gait, num_cycles)
     ranges = ranges or RandomiseConfig()

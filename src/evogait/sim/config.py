@@ -12,7 +12,7 @@ from pydantic import AfterValidator, Field
 
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
 from evogait.robot.file import RobotModel
-from evogait.robot.params import SERVO_MODELS
+from evogait.robot.params import SERVO_MODELS, ServoParams
 from evogait.section import Section
 
 MAX_CYCLES = 1000
@@ -26,10 +26,32 @@ MAX_SIMULATED_S = 3600.0
 RECORD_DT = 0.02
 """Trajectories are recorded every 20 ms (``Scenario.record_dt``); sim_dt divides it."""
 
+MIN_DURATION_S = ServoParams.control_period_s
+"""Shortest fixed simulated time, 24 ms: one control period of the goal chain (the
+controller sends a goal every 24 ms, sim/servo.py), so the gait gets at least one goal
+past its first pose; it also spans a recorded sample past the start (RECORD_DT) and at
+least two physics steps at the coarsest MAX_SIM_DT."""
+
 NumCycles = Annotated[int, Field(ge=1, le=MAX_CYCLES)]
 """Gait cycles to play."""
-DurationS = Annotated[float, Field(gt=0, le=MAX_SIMULATED_S)]
-"""Fixed simulated time per gait in s: above 0, at most MAX_SIMULATED_S."""
+
+
+def check_duration_s(duration_s: float) -> float:
+    """``duration_s`` if a gait can be played that long (MIN_DURATION_S..MAX_SIMULATED_S s).
+
+    The one bound of a fixed simulated time: run configs, ``simulate --duration`` and
+    ``Scenario`` use it. Raises ValueError (one line, without the value) otherwise; NaN too.
+    """
+    if not MIN_DURATION_S <= duration_s <= MAX_SIMULATED_S:
+        raise ValueError(
+            f"must be {MIN_DURATION_S:g}..{MAX_SIMULATED_S:g} s (at least one "
+            f"{MIN_DURATION_S * 1000:g} ms control period of the servos)"
+        )
+    return float(duration_s)
+
+
+DurationS = Annotated[float, AfterValidator(check_duration_s)]
+"""Fixed simulated time per gait in s, checked by ``check_duration_s``."""
 MovingSpeed = Annotated[int, Field(ge=0, le=1023)]
 """AX-12 moving-speed register (address 32): 0 = maximum, else 0.111 rpm per unit."""
 
@@ -79,6 +101,7 @@ __all__ = [
     "DurationS",
     "MAX_CYCLES",
     "MAX_SIMULATED_S",
+    "MIN_DURATION_S",
     "MIN_SIM_DT",
     "MovingSpeed",
     "NumCycles",
@@ -86,4 +109,5 @@ __all__ = [
     "RobotName",
     "SimDt",
     "SimulationConfig",
+    "check_duration_s",
 ]

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, replace
 from evogait.robot import DEFAULT_ROBOT
 from evogait.robot.file import Overrides
 from evogait.robot.params import SERVO_MODELS, RobotParams
+from evogait.sim.config import check_duration_s
 
 
 @dataclass(frozen=True)
@@ -66,8 +67,11 @@ class Scenario:
         dt = self.robot.sim_dt
         if self.num_cycles < 1:
             raise ValueError(f"num_cycles must be >= 1, got {self.num_cycles}")
-        if self.duration_s is not None and not self.duration_s > 0:
-            raise ValueError(f"duration_s must be > 0, got {self.duration_s}")
+        if self.duration_s is not None:
+            try:
+                check_duration_s(self.duration_s)
+            except ValueError as exc:
+                raise ValueError(f"duration_s {exc}, got {self.duration_s}") from None
         if not dt > 0:
             raise ValueError(f"sim_dt must be > 0, got {dt}")
         for name in ("settle_s", "record_dt", "chunk_s"):
