@@ -254,6 +254,7 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
             "period": C.PeriodConfig().model_dump(mode="json"),  # before the period gene
             "oscillator": C.OscillatorConfig().model_dump(mode="json"),
             "nsga2": C.NSGA2Config().model_dump(mode="json"),  # before NSGA-II
+            "keep_start": False,  # before keep_start: the start gait never scored
         },
         "simulation": {
             **SECTIONED["simulation"],
@@ -266,6 +267,7 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
     } | {name: section().model_dump(mode="json") for name, section in C.OFF_SECTIONS.items()}
     assert parse_config(C.migrate_config(flat)).simulation.servo == "formula"
     assert cfg.simulation.servo == "measured"  # a config file without it: the measured servo
+    assert cfg.search.keep_start  # likewise: a new config scores its start gait
     dumped = cfg.model_dump(mode="json")
     assert set(dumped) == {
         "name",

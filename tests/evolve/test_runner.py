@@ -113,7 +113,8 @@ def test_elites_are_not_reevaluated_and_the_ga_improves(tmp_path):
     run = create_run(cfg_with(), tmp_path / "a")
     run_evolution(run)
     rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
-    assert [r["num_evals"] for r in rows] == [8, 6, 6, 6]
+    # Generation 0: the 8 members and the start gait (search.keep_start, on by default).
+    assert [r["num_evals"] for r in rows] == [9, 6, 6, 6]
     best = [r["best_fitness"] for r in rows]
     assert all(b2 >= b1 for b1, b2 in zip(best, best[1:], strict=False))  # elitism: never worse
     assert (run / "best_stage1.json").read_text() == (run / "best.json").read_text()

@@ -13,7 +13,7 @@ import pytest
 from click.testing import CliRunner
 
 from evogait.cli import cli
-from evogait.evolve.config import parse_config
+from evogait.evolve.config import migrate_config, parse_config
 from evogait.fitness import FitnessConfig
 from evogait.gait import MatrixGait, load_gait
 from evogait.hardware.calibration import Calibration
@@ -41,7 +41,7 @@ def test_its_file_records_both_runs_configs_seeds_optimiser_and_version():
     selection = made["steps"][2]["selection"]
     assert selection["run"] == "fast_robust" and selection["validation"]["trials"] == 30
     for step, name in zip(made["steps"][:2], ("fast_walk", "fast_robust"), strict=True):
-        recorded = parse_config(step["config"])
+        recorded = parse_config(migrate_config(step["config"]))  # as config.json is read
         shipped = parse_config(tomllib.loads((ROOT / f"experiments/{name}.toml").read_text()))
         for section in ("search", "fitness", "simulation", "robust", "randomise", "stages"):
             assert getattr(recorded, section) == getattr(shipped, section), (name, section)

@@ -12,7 +12,7 @@ import pytest
 from click.testing import CliRunner
 
 from evogait.cli import cli
-from evogait.evolve.config import parse_config
+from evogait.evolve.config import migrate_config, parse_config
 from evogait.gait import MatrixGait, load_gait
 from evogait.hardware.calibration import Calibration
 from evogait.hardware.plan import check_plan, make_plan
@@ -38,7 +38,9 @@ def test_its_file_records_the_config_seed_and_version_it_was_made_with():
     made = _document()["meta"]["made_by"]
     assert made["command"].startswith("evogait evolve experiments/robust_curriculum.toml")
     assert made["evogait"] and made["seed"] == 0
-    recorded = parse_config(made["config"])
+    # Read as a run directory's config.json is (fields added since then get the value
+    # that run used, e.g. search.keep_start false).
+    recorded = parse_config(migrate_config(made["config"]))
     shipped = tomllib.loads((ROOT / "experiments/robust_curriculum.toml").read_text())
     expected = parse_config(shipped)
     # The experiment file is the config the gait was made with (evaluation aside).

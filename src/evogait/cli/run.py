@@ -143,6 +143,11 @@ def _progress(row: dict) -> None:
     eta = row["eta_s"]
     eta_txt = f"{eta / 60:.1f} min" if eta >= 60 else f"{eta:.0f} s"
     best = "n/a" if row["best_fitness"] is None else f"{row['best_fitness']:+.3f}"
+    if row.get("best_is_start"):  # search.keep_start: no candidate beat the start gait yet
+        best += " (start)"
+    if "start_fitness" in row:  # the stage's start gait, scored at its generation 0
+        start = row["start_fitness"]
+        best += "  start " + ("n/a" if start is None else f"{start:+.3f}")
     rate = row["evals_per_s"] or 0.0
     click.echo(
         f"stage {row['stage']}/{row['num_stages']} ({row['mass_kg']:.2f} kg)  "

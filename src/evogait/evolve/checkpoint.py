@@ -73,7 +73,8 @@ def save_checkpoint(run_dir: Path, state: dict, config_sha256: str) -> Path:
       run_dir: the run directory.
       state: 'stage', 'generation', 'population' (P, M, T), 'fitness' (P,), 'metrics'
         (P dicts), 'history' (log rows so far) and 'stage_bests' (gait documents);
-        optionally 'strategy_state', a strategy's own numeric arrays by name.
+        optionally 'strategy_state', a strategy's own numeric arrays by name, and
+        'start', the score of the stage's start gait (a JSON dict, kept in the header).
       config_sha256: digest of the run's config (``rundir.config_sha256``).
     """
     folder = checkpoint_dir(run_dir)
@@ -90,6 +91,8 @@ def save_checkpoint(run_dir: Path, state: dict, config_sha256: str) -> Path:
         "history": state["history"],
         "stage_bests": state["stage_bests"],
     }
+    if state.get("start") is not None:  # the stage's start gait's score (search.keep_start)
+        header["start"] = state["start"]
     extra = {}
     for name, a in (state.get("strategy_state") or {}).items():
         a = np.array(a, order="C")  # a copy that keeps 0-d arrays 0-d

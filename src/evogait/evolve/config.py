@@ -249,6 +249,9 @@ class SearchConfig(Section):
     """Cycle-closure guidance: fraction of the first/last-timestamp gap closed per child."""
     num_timestamps: int = Field(40, ge=3, le=MAX_NUM_TIMESTAMPS)
     """Columns of the genome matrix (motors x timestamps)."""
+    keep_start: bool = True
+    """Evaluate each stage's start gait once and keep it as the stage's best until a
+    candidate beats it (False, the thesis: the start gait itself is never evaluated)."""
     init: InitConfig = InitConfig()
     cmaes: CMAESConfig = CMAESConfig()
     period: PeriodConfig = PeriodConfig()
@@ -345,6 +348,9 @@ ADDED_FIELDS: dict[str, Any] = {
 """Fields added after evogait 0.2's flat config.json layout, with the value its runs used."""
 OLD_SERVO = "formula"
 """The servo model of run directories written before ``simulation.servo`` existed."""
+OLD_KEEP_START = False
+"""``search.keep_start`` of run directories written before it existed: the thesis GA,
+which never evaluated its start gait."""
 OFF_SECTIONS: dict[str, type[Section]] = {"robust": RobustConfig, "randomise": RandomiseConfig}
 """Sections added after runs were written without them: robust evaluation and its ranges,
 off (trials 0) when absent, as those runs were."""
@@ -437,7 +443,8 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     (before CMA-ES) gets its defaults, which that strategy never reads; likewise any
     other strategy's ``[search]`` without ``nsga2`` (before NSGA-II). One without
     ``period`` (before the period gene) gets a fixed period and the oscillator defaults,
-    which a matrix run never reads. A ``[fitness]`` without ``heading`` weighs it 0; an
+    which a matrix run never reads; one without ``keep_start`` never evaluated its start
+    gait (``OLD_KEEP_START``). A ``[fitness]`` without ``heading`` weighs it 0; an
     ``[evaluation]`` without ``device`` (before the warp backend) gets none.
     The run's digest stays that of the file as written (``rundir.config_sha256`` of the
     raw mapping).
@@ -466,7 +473,10 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
         }
     if isinstance(search, Mapping) and "nsga2" not in search and search.get("strategy") != "nsga2":
         # Runs before NSGA-II: [search.nsga2] decides nothing for the other strategies.
-        out["search"] = {**search, "nsga2": NSGA2Config().model_dump(mode="json")}
+        out["search"] = search = {**search, "nsga2": NSGA2Config().model_dump(mode="json")}
+    if isinstance(search, Mapping) and "keep_start" not in search:
+        # Runs before keep_start never evaluated their start gait.
+        out["search"] = {**search, "keep_start": OLD_KEEP_START}
     fit = out.get("fitness")
     if isinstance(fit, Mapping) and "heading" not in fit:
         # Runs before the heading weight did not weigh the heading.

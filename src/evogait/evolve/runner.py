@@ -13,6 +13,17 @@ evaluated again with the children, so every member of a generation is scored on 
 same variants. The log then counts K rollouts per individual ('evaluations',
 'evals_per_s'). Stage bests keep the robust metrics they were selected by; reports
 re-simulate them on the nominal robot.
+
+With ``search.keep_start`` (every strategy), each stage's start gait is evaluated once,
+at the stage's generation 0, beside the generation (the same task and variants; it counts
+in that row's 'num_evals'): the first stage's is the start gait itself (``search.init``
+source 'gait'; its genome, sampled at ``num_timestamps``, is another gait), each later
+stage's the previous stage's best, at the new mass. Its score is logged
+('start_fitness' on the stage's generation-0 row), kept in every checkpoint of the
+stage ('start') and it stays the stage's best, an elite outside the population that
+does not breed, until a candidate scores higher: rows carry 'best_is_start' and their
+best_* fields are its, and the stage's best gait file is the start gait. So a stage
+never ends below its start.
 """
 
 from __future__ import annotations
@@ -44,7 +55,7 @@ from evogait.evolve.rundir import (
     remove_stale_temps,
 )
 from evogait.evolve.state import GAState
-from evogait.gait import Gait, GaitFileError, gait_to_dict
+from evogait.gait import Gait, GaitFileError, gait_from_dict, gait_to_dict
 from evogait.sim.config import MAX_SIMULATED_S
 
 ProgressFn = Callable[[dict], None]
@@ -114,6 +125,64 @@ def _warn(line: str) -> None:
     warnings.warn(line, stacklevel=3)
 
 
+def _stage_start(cfg: RunConfig, template: Gait, stage_bests: list[dict], s: int) -> Gait | None:
+    """The gait stage ``s`` starts from and evaluates once (``search.keep_start``), or None.
+
+    Stage 1: the start gait of ``search.init`` source 'gait' (a population or a random
+    start has none). Later stages: the previous stage's best, read back from its gait
+    document as a resumed run reads it, so both evaluate the same gait.
+    """
+    if not cfg.search.keep_start:
+        return None
+    if s == 0:
+        return template if cfg.search.init.source == "gait" else None
+    doc = json.loads(json.dumps(stage_bests[s - 1], allow_nan=False))
+    return gait_from_dict(doc, f"stage {s} best")
+
+
+def _score_start(evaluate, spec, gait: Gait, s: int, mass_kg: float) -> tuple[dict, dict]:
+    """(start record, its metrics) of ``gait``: one evaluation with the generation's task
+    (``spec``: its variants in a robust run), the gait given as it is."""
+    fit, (metrics,) = evaluate(replace(spec, decode_fn=None), [gait], mass_kg)
+    f = float(fit[0])
+    return {"stage": s + 1, "fitness": f if np.isfinite(f) else None, "metrics": metrics}, metrics
+
+
+def _best_of(state: GAState, start: dict | None) -> tuple[float, dict, bool]:
+    """(fitness, metrics, is the start) of the stage's best: the fittest member, or the
+    start gait when it scored higher (ties go to the member)."""
+    i = state.best_index()
+    fit = float(state.fitness[i])
+    won = start is not None and start["fitness"] is not None
+    if won and np.isfinite(fit) and fit >= start["fitness"]:
+        won = False
+    if won:
+        return start["fitness"], start["metrics"], True
+    return fit, state.metrics[i], False
+
+
+def _check_start(state: dict, cfg: RunConfig, source: str) -> None:
+    """A checkpoint of a keep_start stage holds its start's score, and no other."""
+    start = state.get("start")
+    expects = cfg.search.keep_start and (state["stage"] > 0 or cfg.search.init.source == "gait")
+    ok = (
+        isinstance(start, dict)
+        and start.get("stage") == state["stage"] + 1
+        and (start.get("fitness") is None or isinstance(start.get("fitness"), float))
+        and isinstance(start.get("metrics"), dict)
+    )
+    if expects and not ok:
+        raise CheckpointError(
+            f"{source}: does not belong to this run (no score of its stage's start gait, "
+            "which search.keep_start evaluates)"
+        )
+    if not expects and start is not None:
+        raise CheckpointError(
+            f"{source}: does not belong to this run (a start gait's score, but "
+            "search.keep_start is off)"
+        )
+
+
 def _check_state(state: dict, cfg: RunConfig, template: Gait, source: str) -> None:
     """A checkpoint's state has the shape and progress its config implies."""
     s, g = state["stage"], state["generation"]
@@ -135,36 +204,47 @@ def _check_state(state: dict, cfg: RunConfig, template: Gait, source: str) -> No
             problem = f"{len(state['stage_bests'])} stage bests, expected {num_bests}"
     if problem:
         raise CheckpointError(f"{source}: does not belong to this run ({problem})")
+    _check_start(state, cfg, source)
 
 
-def _best_gait_doc(cfg, problem, state: GAState, stage: int, generation: int) -> dict:
-    i = state.best_index()
+def _best_gait_doc(cfg, problem, state: GAState, stage: int, generation: int,
+                   start: dict | None = None, start_gait: Gait | None = None) -> dict:  # fmt: skip
+    """The stage's best gait file: the fittest member, or the start gait when it won."""
+    _, metrics, is_start = _best_of(state, start)
     meta = {
         "run": cfg.name,
         "seed": cfg.seed,
         "stage": stage + 1,
         "mass_kg": cfg.stages[stage].mass_kg,
         "generation": generation,
-        "metrics": state.metrics[i],
+        "metrics": metrics,
     }
-    gait = problem.decode(state.population[i])
+    if is_start:
+        meta["start_gait"] = True  # no candidate of the stage beat its start
+        gait = start_gait
+    else:
+        gait = problem.decode(state.population[state.best_index()])
     return gait_to_dict(gait, name=f"{cfg.name}_stage{stage + 1}", meta=meta)
 
 
-def _row(cfg, s, g, state: GAState, diversity: float, new_metrics, wall_s) -> dict:
+def _row(cfg, s, g, state: GAState, diversity: float, new_metrics, wall_s,
+         start: dict | None = None) -> dict:  # fmt: skip
     num_evals = len(new_metrics)  # individuals
     trials = cfg.robust.trials
     evaluations = num_evals * max(trials, 1)  # rollouts: K per individual
     steps = sum(m.get("sim_steps", 0) for m in new_metrics)
     fit, metrics = state.fitness, state.metrics
     finite = fit[np.isfinite(fit)]
-    i = state.best_index()
-    best = metrics[i]
+    best_fit, best, is_start = _best_of(state, start)
+    # Only keep_start runs carry these, so other runs' rows stay as they were.
+    kept = {} if start is None else {"best_is_start": is_start}
+    if start is not None and g == 0:
+        kept["start_fitness"] = start["fitness"]
     return {
         "stage": s + 1,
         "mass_kg": cfg.stages[s].mass_kg,
         "generation": g,
-        "best_fitness": float(fit[i]) if np.isfinite(fit[i]) else None,
+        "best_fitness": best_fit if np.isfinite(best_fit) else None,
         "mean_fitness": float(finite.mean()) if finite.size else None,
         "worst_fitness": float(finite.min()) if finite.size else None,
         "best_distance_m": best["distance_m"],
@@ -175,6 +255,7 @@ def _row(cfg, s, g, state: GAState, diversity: float, new_metrics, wall_s) -> di
         "num_unstable": int(sum(m["unstable"] for m in metrics)),
         "diversity_ticks": diversity,
         "num_evals": num_evals,
+        **kept,
         # Only robust runs carry these, so a nominal run's rows stay as they were.
         **({"trials": trials, "evaluations": evaluations} if trials else {}),
         "evals_per_s": evaluations / wall_s if wall_s > 0 else None,
@@ -279,6 +360,9 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
     strategy = make_strategy(search.strategy, search)
     spec = run_eval_spec(cfg, problem)
     ga_state = None if state is None else strategy.state_class.from_dict(state)
+    # A resumed stage's start was scored at its generation 0 (the checkpoint holds it).
+    start = None if state is None or g == 0 else state.get("start")
+    start_gait = None if g == 0 else _stage_start(cfg, template, stage_bests, s)
     ev = cfg.evaluation
     evaluator = make_evaluator(ev.backend, ev.workers, ev.address, ev.device)
     with evaluator as evaluate:
@@ -297,14 +381,23 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
             gen_spec = replace(spec, variant_key=(cfg.seed, s, g))
             fit, metrics = evaluate(gen_spec, genomes, cfg.stages[s].mass_kg)
             ga_state = strategy.tell(genomes, fit, metrics, ga_state)
+            if g == 0:  # the stage's start gait: one evaluation, the generation's task
+                start_gait = _stage_start(cfg, template, stage_bests, s)
+                start = None
+                if start_gait is not None:
+                    start, start_metrics = _score_start(
+                        evaluate, gen_spec, start_gait, s, cfg.stages[s].mass_kg
+                    )
+                    metrics = [*metrics, start_metrics]
             row = _row(cfg, s, g, ga_state, strategy.diversity(ga_state), metrics,
-                       time.monotonic() - t0)  # fmt: skip
+                       time.monotonic() - t0, start)  # fmt: skip
             row["worker_restarts"] = int(getattr(evaluate, "num_restarts", 0))
             history.append(row)
             last_of_stage = g == cfg.stages[s].generations - 1
             if last_of_stage:
-                stage_bests = stage_bests + [_best_gait_doc(cfg, problem, ga_state, s, g)]
-            checkpoint = {"stage": s, "generation": g, **ga_state.as_dict(),
+                doc = _best_gait_doc(cfg, problem, ga_state, s, g, start, start_gait)
+                stage_bests = stage_bests + [doc]
+            checkpoint = {"stage": s, "generation": g, **ga_state.as_dict(), "start": start,
                           "history": history, "stage_bests": stage_bests}  # fmt: skip
             save_checkpoint(run_dir, checkpoint, sha)
             log.append([row])

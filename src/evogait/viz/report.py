@@ -117,6 +117,29 @@ def _evaluations(cfg, rows: list[dict]) -> str:
     )
 
 
+def start_line(rows: list[dict]) -> str:
+    """What each stage's start gait scored (``search.keep_start``), and whether it stayed
+    the stage's best; empty for a run that did not score its start."""
+    parts = []
+    for r in rows:
+        if r.get("generation") != 0 or "start_fitness" not in r:
+            continue
+        stage = r["stage"]
+        last = [x for x in rows if x.get("stage") == stage][-1]
+        fit = r["start_fitness"]
+        what = "the start gait" if stage == 1 else f"stage {stage - 1}'s best"
+        text = f"stage {stage} ({r['mass_kg']:.2f} kg): {what} scored "
+        text += "n/a (unstable)" if fit is None else f"{fit:+.4f}"
+        if last.get("best_is_start"):
+            text += f", still the best at generation {last['generation']}"
+        parts.append(text)
+    if not parts:
+        return ""
+    return html.escape(
+        "Start gait, scored once per stage (search.keep_start): " + "; ".join(parts) + "."
+    )
+
+
 def build_report(
     run_dir: str | Path,
     out_dir: str | Path | None = None,
@@ -171,7 +194,7 @@ def build_report(
         f"{cfg.simulation.sim_dt * 1000:g} ms, start gait "
         f"<code>{html.escape(cfg.search.init.gait)}"
         f"</code> ({run.original.period_s:.2f} s per cycle), {cfg.simulation.servo} servo "
-        f"model. {_evaluations(cfg, run.rows)}</p>"
+        f"model. {_evaluations(cfg, run.rows)} {start_line(run.rows)}</p>"
     )
     for note in run.notes:
         page.text(f"<p><em>Note: {html.escape(note)}</em></p>")

@@ -199,9 +199,12 @@ def _current_best(
     notes: list[str],
     allow_pickle: bool = False,
 ) -> GaitEntry | None:
-    """Best individual of the newest intact checkpoint, if its stage is unfinished."""
+    """Best individual of the newest intact checkpoint, if its stage is unfinished.
+
+    Raises RunReadError for a checkpoint the run did not reach (``restore``)."""
     from evogait.evolve.checkpoint import CheckpointError, latest_intact
     from evogait.evolve.problem import make_run_problem
+    from evogait.evolve.restore import check_checkpoint
 
     try:
         found = latest_intact(
@@ -213,18 +216,33 @@ def _current_best(
     if found is None:
         return None
     latest, state = found
-    if state["population"].shape[0] != len(state["fitness"]) or state["stage"] >= len(cfg.stages):
-        notes.append(f"{latest.name}: does not belong to this run")
-        return None
+    try:  # a checkpoint the run reached, every array checked (as resume checks it)
+        check_checkpoint(state, cfg, template, str(latest))
+    except CheckpointError as exc:
+        raise RunReadError(str(exc)) from None
     stage = int(state["stage"])  # 0-based
     if stage < num_done:
         return None  # its stage's best is already in best_stage<k>.json
     fit = np.asarray(state["fitness"], dtype=float)
+    mass = cfg.stages[stage].mass_kg
+    gen = int(state["generation"])
+    start = state.get("start")  # search.keep_start: the stage's start gait, if it leads
+    start_fit = start.get("fitness") if isinstance(start, dict) else None
+    top = float(np.max(np.where(np.isfinite(fit), fit, -np.inf)))
+    if isinstance(start_fit, float) and start_fit > top:
+        try:
+            gait = template if stage == 0 else load_gait(run_dir / f"best_stage{stage}.json")
+        except GaitFileError as exc:
+            notes.append(f"start gait of stage {stage + 1}: unreadable ({str(exc)[:120]})")
+            return None
+        return GaitEntry(
+            f"stage {stage + 1} best so far: its start gait (gen {gen}), {mass:.2f} kg",
+            "evolved", gait, mass, stage + 1, gen, f"checkpoints/{latest.name}",
+            start.get("metrics"),
+        )  # fmt: skip
     if not np.isfinite(fit).any():
         return None
     i = int(np.argmax(np.where(np.isfinite(fit), fit, -np.inf)))
-    mass = cfg.stages[stage].mass_kg
-    gen = int(state["generation"])
     problem = make_run_problem(cfg, template)
     return GaitEntry(
         f"stage {stage + 1} best so far (gen {gen}), {mass:.2f} kg",
