@@ -31,6 +31,7 @@ def robot_file_of(fit: Fit, made_by: dict[str, Any]) -> RobotFile:
     }
     provenance = {
         **made_by,
+        "method": fit.method,
         "error_before_ticks": float(fit.error_before),
         "error_after_ticks": float(fit.error_after),
         "spread_over_restarts": spread,
