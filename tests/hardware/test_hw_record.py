@@ -11,7 +11,7 @@ from ax12_emulator import AX12Bus, interrupt_after_syncs
 from click.testing import CliRunner
 from hw_helpers import LATENCY, PRESENT, check_every_command_was_safe
 
-from evogait.cli import cli
+from evogait.cli import cli, main
 from evogait.hardware.calibration import Calibration, save_calibration
 from evogait.hardware.plan import make_plan
 from evogait.hardware.recorder import decode_sample, signed
@@ -20,27 +20,56 @@ from evogait.robot.bioloid_a.constants import GAIT_IDS, READY_POSE_TICKS
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
 TAU_S = 0.03
-JITTER_TICKS = 4  # the pty's and a busy machine's timing jitter, at the gait's speeds
+# How many samples fit between rows depends on the machine's speed and load (see
+# tests/hardware/sample_rate.py for the figures); these tests check what holds under any
+# load: every sample is exactly a reading the bus answered, at a time that brackets it,
+# and every reading follows the emulated servo's law at the bus' own clock.
 
 
 def _record(*args: str):
     return CliRunner().invoke(cli, ["record", *args, *LATENCY])
 
 
-def _expected(rec, col: int, servo_col: int, start: float) -> np.ndarray:
-    """The emulator's first-order law at the recorded sample times of sampled column
-    ``col`` (goal column ``servo_col``), from the recorded goal times; ``start`` = the
-    position at the first goal."""
-    goals, times = rec.goal_ticks[:, servo_col].astype(float), rec.goal_t_s
-    at_goal = [start]
-    for k in range(1, len(times)):
-        decay = math.exp(-(times[k] - times[k - 1]) / TAU_S)
+def _check_samples_are_bus_answers(rec, received, answers, tau_s: float = TAU_S) -> int:
+    """Every sample of ``rec`` is exactly a READ of 36..42 the emulated bus answered, in
+    round-robin order, stamped after its answer and before the next request; the answers
+    follow the first-order law from the goals' arrival times (the bus' clock). Returns the
+    number of readings checked."""
+    syncs = [r for r in received if r.instruction == 0x83]
+    row0 = syncs[1].time  # the ramp is syncs[0]; the gait's first row
+    kept = [a for a in answers if a[2] == 36 and len(a[3]) == 7 and a[0] > row0]
+    num, width = rec.sample_t_s.shape
+    assert width == len(rec.sampled_ids)
+    assert num * width <= len(kept) < (num + 1) * width, (num, width, len(kept))
+    # the very readings, decoded: position, speed, load, voltage
+    for i in range(num):
+        for j, servo_id in enumerate(rec.sampled_ids):
+            t, answered_id, _, data = kept[i * width + j]
+            assert answered_id == servo_id, (i, j)
+            got = (rec.position_ticks[i, j], rec.speed[i, j], rec.load[i, j], rec.voltage_v[i, j])
+            assert got == decode_sample(data), (i, j)
+    # times: some t0 puts every sample after its answer and before the next request, and
+    # every goal row before the bus got the next one
+    stamps = rec.sample_t_s.ravel()
+    answered = np.asarray([a[0] for a in kept])
+    low = float(np.max(answered[: len(stamps)] - stamps))
+    high = float(np.min(answered[1 : len(stamps) + 1] - stamps[: len(answered) - 1]))
+    arrivals = np.asarray([r.time for r in syncs[2 : 1 + len(rec.goal_t_s)]])
+    high = min(high, float(np.min(arrivals - rec.goal_t_s[: len(arrivals)])))
+    assert low <= high + 1e-6, (low, high)
+    # the law, from the goal arrivals (the times the emulator applied them)
+    sync_t = np.asarray([r.time for r in syncs[1:]])
+    goals = rec.goal_ticks.astype(float)
+    at_goal = [np.asarray(rec.goal_ticks[0], float)]  # settled there by the ramp
+    for k in range(1, len(sync_t)):
+        decay = math.exp(-(sync_t[k] - sync_t[k - 1]) / tau_s)
         at_goal.append(goals[k - 1] + (at_goal[-1] - goals[k - 1]) * decay)
-    out = []
-    for t in rec.sample_t_s[:, col]:
-        k = int(np.searchsorted(times, t, side="right")) - 1
-        out.append(goals[k] + (at_goal[k] - goals[k]) * math.exp(-(t - times[k]) / TAU_S))
-    return np.asarray(out)
+    for t, servo_id, _, data in kept:
+        k = int(np.searchsorted(sync_t, t, side="right")) - 1
+        col = servo_id - 1
+        law = goals[k, col] + (at_goal[k][col] - goals[k, col]) * math.exp(-(t - sync_t[k]) / tau_s)
+        assert abs(decode_sample(data)[0] - law) <= 0.5 + 1e-6, (t, servo_id, law)
+    return len(kept)
 
 
 def test_decoding_of_speed_load_and_voltage():
@@ -55,6 +84,7 @@ def test_record_a_gait(tmp_path, gait, gait_file):
         result = _record(str(gait_file), "--port", str(emu.path), "--out", str(out),
                          "--cycles", "2", "--mass", "1.7")  # fmt: skip
         torque, syncs = emu.torque(), emu.syncs()
+        received, answers = emu.received, emu.answers
     assert result.exit_code == 0, result.output
     check_every_command_was_safe(emu)
     rec = load_recording(out)
@@ -65,15 +95,8 @@ def test_record_a_gait(tmp_path, gait, gait_file):
     assert (rec.goal_ticks == sent).all() and (sent == np.vstack([plan.ticks] * 2)).all()
     assert rec.goal_t_s[0] == 0.0 and (np.diff(rec.goal_t_s) > 0).all()
     assert (np.diff(rec.sample_t_s.ravel()) > 0).all() and rec.sample_t_s.min() > 0
-    assert rec.sample_t_s.shape[0] >= 20, rec.sample_t_s.shape  # a few full samples per row
     assert set(np.unique(rec.goal_slope)) == {32} and (rec.voltage_v == 12.0).all()
-    errors = []
-    for col, servo_id in enumerate(rec.sampled_ids):
-        servo_col = servo_id - 1
-        expected = _expected(rec, col, servo_col, float(plan.ticks[0, servo_col]))
-        errors.append(np.abs(rec.position_ticks[:, col] - expected))
-    errors = np.concatenate(errors)
-    assert np.median(errors) <= 1.0 and errors.max() <= JITTER_TICKS, errors.max()
+    assert _check_samples_are_bus_answers(rec, received, answers) >= rec.sample_t_s.size >= 10
     assert np.abs(rec.speed).max() > 0 and np.abs(rec.load).max() > 0
     assert set(torque.values()) == {0}
 
@@ -83,9 +106,11 @@ def test_record_an_explicit_sample_list(tmp_path, gait_file):
     with AX12Bus(tmp_path, positions=PRESENT, tau_s=TAU_S) as emu:
         result = _record(str(gait_file), "--port", str(emu.path), "--out", str(out),
                          "--sample", "13")  # fmt: skip
+        received, answers = emu.received, emu.answers
     assert result.exit_code == 0, result.output
     rec = load_recording(out)
-    assert rec.sampled_ids == (13,) and rec.sample_rate_hz > 100
+    assert rec.sampled_ids == (13,) and rec.sample_t_s.shape == (rec.sample_t_s.shape[0], 1)
+    assert _check_samples_are_bus_answers(rec, received, answers) == rec.sample_t_s.size >= 1
 
 
 def test_step_test(tmp_path):
@@ -95,6 +120,7 @@ def test_step_test(tmp_path):
                          "--out", str(out), "--steps", "2", "--hold-ms", "100",
                          "--amplitude", "20")  # fmt: skip
         received, tables, torque = emu.received, emu.tables(), emu.torque()
+        answers = emu.answers
     assert result.exit_code == 0, result.output
     check_every_command_was_safe(emu)
     slope_writes = [r for r in received if r.instruction == 0x03 and r.params[0] in (28, 29)]
@@ -104,18 +130,27 @@ def test_step_test(tmp_path):
     assert tables[13][28:30] == bytes([32, 32]) and torque[13] == 0
     rec = load_recording(out)
     assert rec.kind == "step" and rec.sampled_ids == (13,)
+    # each row is recorded with the slope in effect on the bus when it arrived (a slope
+    # write is made only where it fits before its row; on a loaded machine it may come
+    # a row later)
+    syncs = [r for r in received if r.instruction == 0x83][1:]  # after the ramp
+    in_effect = []
+    for sync in syncs:
+        before = [w.params[1] for w in slope_writes if w.time < sync.time]
+        in_effect.append(before[-1] if before else 32)
+    assert rec.goal_slope.tolist() == in_effect
+    assert sorted(set(in_effect)) == [16, 32, 64] and in_effect[0] == 16
     per_slope = 1 + 4 * 2
-    assert rec.goal_slope.tolist() == [16] * per_slope + [32] * per_slope + [64] * per_slope
+    assert rec.goal_ticks.shape[0] == 3 * per_slope
     ready = np.asarray(READY_POSE_TICKS)
     offsets = rec.goal_ticks - ready
     assert (np.delete(offsets, 12, axis=1) == 0).all()
-    assert set(offsets[:, 12].tolist()) == {-20, 0, 20}
-    # every slope write came before the goal row it belongs to: the servo was at rest
-    assert rec.sample_rate_hz > 200  # one servo, position every read
-    assert abs(int(rec.position_ticks.max()) - (ready[12] + 20)) <= 1
+    assert offsets[:per_slope, 12].tolist() == [0, 20, 0, -20, 0, 20, 0, -20, 0]
+    assert (offsets[:, 12].reshape(3, per_slope) == offsets[:per_slope, 12]).all()
+    assert _check_samples_are_bus_answers(rec, received, answers) >= rec.sample_t_s.size >= 1
 
 
-def test_step_test_refuses_bad_input_in_one_line(tmp_path):
+def test_step_test_refuses_bad_input_in_one_line(tmp_path, capsys):
     with AX12Bus(tmp_path, positions=PRESENT, tau_s=TAU_S) as emu:
         port = str(emu.path)
         cases = {
@@ -128,11 +163,13 @@ def test_step_test_refuses_bad_input_in_one_line(tmp_path):
         cal = save_calibration(Calibration(upper=tuple(upper)), tmp_path / "cal.json")
         cases["limits"] = ["--joint", "13", "--calibration", str(cal)]
         for what, extra in cases.items():
-            result = _record("--test", "step", "--port", port, "--out",
-                             str(tmp_path / "x.json"), *extra)  # fmt: skip
-            assert result.exit_code == 2, (what, result.output)
-            assert len(result.output.strip().splitlines()) == 1, (what, result.output)
-        assert not emu.received  # nothing reached the bus
+            code = main(["record", "--test", "step", "--port", port, "--out",
+                         str(tmp_path / "x.json"), *extra, *LATENCY])  # fmt: skip
+            err = capsys.readouterr().err
+            assert code == 2, (what, err)
+            (line,) = err.strip().splitlines()
+            assert line.startswith("evogait: error: "), (what, line)
+        assert emu.bytes_in == 0  # nothing reached the bus
     assert not (tmp_path / "x.json").exists()
 
 
