@@ -18,7 +18,7 @@ def fit_table(fit) -> str:  # noqa: ANN001 -- an identify.Fit (imported lazily)
     rows.append(f"error before (nominal): {fit.error_before:.3f} ticks RMS")
     rows.append(f"error after (fitted):   {fit.error_after:.3f} ticks RMS")
     restarts = ", ".join(f"{e:.3f}" for e in fit.restart_errors)
-    rows.append(f"restart bests: {restarts} ticks ({fit.evaluations} evaluations)")
+    rows.append(f"restart bests ({fit.method}): {restarts} ticks ({fit.evaluations} evaluations)")
     return "\n".join(rows)
 
 
@@ -32,6 +32,9 @@ def fit_table(fit) -> str:  # noqa: ANN001 -- an identify.Fit (imported lazily)
     "backlash, torso_com, floor_friction (boxes: evogait.identify.space).",
 )
 @click.option("--out", required=True, help="Robot file (TOML) to write the fit to.")
+@click.option(
+    "--force", is_flag=True, help="Replace an existing --out (never a recording or a run's file)."
+)
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the restarts.")
 @click.option(
     "--restarts", type=Number(int, 1, 100), default=3, show_default=True, help="CMA-ES runs."
@@ -40,25 +43,41 @@ def fit_table(fit) -> str:  # noqa: ANN001 -- an identify.Fit (imported lazily)
     "--max-evals", type=COUNT, default=300, show_default=True, help="Evaluations per restart."
 )
 def identify(
-    recordings: tuple[str, ...], params: str, out: str, seed: int, restarts: int, max_evals: int
+    recordings: tuple[str, ...],
+    params: str,
+    out: str,
+    force: bool,
+    seed: int,
+    restarts: int,
+    max_evals: int,
 ) -> None:
     """Fit servo and body parameters to recordings (REC: `evogait record` files).
 
     Step recordings play on the stand, gait recordings on the floor; the error is the
     RMS in ticks between the simulated and the recorded positions. Writes the fit as a
-    robot file (`--robot ROBOT.toml`).
+    robot file (`--robot ROBOT.toml`), atomically; an existing one only with --force.
+    One parameter of one coordinate (e.g. `--params latency`) is fitted by a bounded 1-D
+    search instead of CMA-ES. A replay simulates at most an hour.
     """
-    from evogait.hardware.recording import load_recording
+    from evogait.hardware.recording import RecordingError, load_recording
     from evogait.identify.fit import identify as run_identify
     from evogait.identify.fit import stderr_progress
+    from evogait.identify.replay import segments
     from evogait.identify.robotfile import robot_file_of
     from evogait.identify.space import parse_params
+    from evogait.outputs import check_output
     from evogait.robot.file import save_robot_file
 
+    check_output(out, force=force, inputs=recordings)  # before any work
     names = parse_params(params)
     if restarts < 1 or max_evals < 1:
         raise InputError("`restarts` and `max_evals` must be >= 1")
     recs = [load_recording(path) for path in recordings]
+    for path, rec in zip(recordings, recs, strict=True):
+        try:
+            segments(rec)  # a recording replay refuses, named before any fit
+        except RecordingError as exc:
+            raise RecordingError(f"{path}: {exc}") from None
     fit = run_identify(
         recs, names, seed=seed, restarts=restarts, max_evals=max_evals, progress_fn=stderr_progress
     )
