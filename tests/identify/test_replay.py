@@ -65,7 +65,7 @@ def _step(goal_t: np.ndarray, slopes: np.ndarray, sample_t: np.ndarray) -> Recor
     [
         (20_000, 0.001, "20000 slope changes; a replay takes at most 9999"),
         (10_000, 0.001, "10000 slope changes"),
-        (9_000, 0.3, "a replay would simulate 4050.5 s \\(9001 segments\\); at most 3600 s"),
+        (9_000, 0.3, "a replay would simulate 4050.5 s in 9001 segment\\(s\\); at most 3600 s"),
         (5_000, 0.001, None),  # 1,500 s of settles: replayable
     ],
 )

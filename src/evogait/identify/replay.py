@@ -111,7 +111,7 @@ def segments(rec: Recording) -> list[Segment]:
     if simulated > MAX_SIMULATED_S:
         raise RecordingError(
             f"recording: sample_t_s: a replay would simulate {simulated:.1f} s "
-            f"({len(bounds)} segments); at most {MAX_SIMULATED_S:g} s: cut the recording"
+            f"in {len(bounds)} segment(s); at most {MAX_SIMULATED_S:g} s: cut the recording"
         )
     goal_cols = spec.index(np.array(rec.servo_ids))
     sampled = spec.index(np.array(rec.sampled_ids))
