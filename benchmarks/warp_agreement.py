@@ -18,7 +18,7 @@ Prints one line per mass (and one for the robust check), then PASS or FAIL; exit
 compares the CPU backend with itself on a floor friction changed by 1e-4: what chaos
 alone does to the same figures.
 
-Run: python benchmarks/warp_agreement.py [--population 64] [--cycles 5] [--trials 4]
+Run: python benchmarks/warp_agreement.py [--population 64] [--cycles 5 | --duration S] [--trials 4]
      [--device cpu|cuda:0] [--workers 2] [--noise-floor] [--json]
 """
 
@@ -127,6 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--population", type=int, default=64)
     ap.add_argument("--cycles", type=int, default=5)
+    ap.add_argument(
+        "--duration", type=float, default=None, help="simulated s per rollout instead of cycles"
+    )
     ap.add_argument("--trials", type=int, default=0, help="K variants for the robust check")
     ap.add_argument("--device", default=None, help="Warp device (default: the first GPU)")
     ap.add_argument("--workers", type=int, default=2)
@@ -138,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     spec, genomes = candidates(args.population)
-    spec = replace(spec, num_cycles=args.cycles)
+    spec = replace(spec, num_cycles=args.cycles, duration_s=args.duration)
     rows = {}
     if args.noise_floor:
         for mass in (0.58, 1.7):

@@ -16,7 +16,8 @@ _spec = importlib.util.spec_from_file_location(
 bench = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(bench)
 
-TINY = ["--population", "4", "--cycles", "1", "--device", "cpu", "--workers", "1", "--json"]
+# 2 simulated seconds a rollout: what this checks is the script's rows and verdict.
+TINY = ["--population", "4", "--duration", "2", "--device", "cpu", "--workers", "1", "--json"]
 
 
 def test_the_contract_rows_and_verdict(capsys):

@@ -118,7 +118,7 @@ def test_each_world_plays_its_own_variant_whatever_shares_its_batch():
     # Batched model fields: world w must get variant w's masses, gains, friction,
     # gravity; a backlash variant has more joints and goes to a model of its own.
     gaits = [original_gait()]
-    sc = Scenario(robot=RobotParams(mass_kg=1.7), num_cycles=1, chunk_s=0.5)
+    sc = Scenario(robot=RobotParams(mass_kg=1.7), duration_s=2.0, chunk_s=0.5)
     robots = variants((3, 0, 0), 2, RandomiseConfig(), sc.robot)
     robots.append(replace(sc.robot, servo=replace(sc.robot.servo, backlash_rad=0.008)))
     sim = WarpSimulator("cpu")

@@ -25,9 +25,15 @@ def _warp_run(tmp_path: Path, name: str) -> Path:
     return create_run(cfg, tmp_path / name)
 
 
-def test_a_warp_run_resumes_to_the_result_of_an_uninterrupted_one(tmp_path):
-    ref = _warp_run(tmp_path, "ref")
-    run_evolution(ref)
+@pytest.fixture(scope="module")
+def ref(tmp_path_factory) -> Path:
+    """The uninterrupted warp run both tests compare with (made once)."""
+    run = _warp_run(tmp_path_factory.mktemp("warp"), "ref")
+    run_evolution(run)
+    return run
+
+
+def test_a_warp_run_resumes_to_the_result_of_an_uninterrupted_one(tmp_path, ref):
     run = _warp_run(tmp_path, "cut")
     interrupt_after_generation_1(run)
     # The CPU backends give other results: resuming there is refused, nothing changes.
@@ -41,9 +47,7 @@ def test_a_warp_run_resumes_to_the_result_of_an_uninterrupted_one(tmp_path):
     assert {r["backend"] for r in rows} == {"warp"}
 
 
-def test_a_warp_run_killed_mid_generation_resumes_to_the_same_result(tmp_path):
-    ref = _warp_run(tmp_path, "ref")
-    run_evolution(ref)
+def test_a_warp_run_killed_mid_generation_resumes_to_the_same_result(tmp_path, ref):
     run = _warp_run(tmp_path, "killed")
     cmd = [sys.executable, "-m", "evogait.cli", "resume", str(run)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
