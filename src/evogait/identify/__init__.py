@@ -1,8 +1,9 @@
 """Identification: fit the simulator's servo and body parameters to recordings.
 
 ``replay`` plays a recording in the simulator and measures the error, ``space`` names
-the fittable parameters and their boxes, ``fit`` runs CMA-ES, ``robotfile`` writes the
-result as a robot file, ``synthetic`` makes recordings of a robot with known parameters.
+the fittable parameters and their boxes, ``fit`` runs CMA-ES (a bounded 1-D search for
+one coordinate), ``robotfile`` writes the result as a robot file, ``synthetic`` makes
+recordings of a robot with known parameters.
 """
 
 from evogait.identify.fit import DEFAULT_PARAMS, Fit, identify
