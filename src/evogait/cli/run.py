@@ -172,10 +172,30 @@ def _run_and_report(run_dir, execution: dict | None = None, allow_pickle: bool =
     except KeyboardInterrupt:
         click.echo(f"interrupted; continue with: evogait resume {run_dir}", err=True)
         raise click.exceptions.Exit(130) from None
-    best = result["best_fitness"]
-    click.echo(
-        f"done: best fitness {best:+.4f}, distance {result['best_distance_m']:.3f} m, "
-        f"ABS {result['best_abs_m']:.3f} m -> {result['best_path']}"
+    click.echo(done_line(result))
+
+
+def done_line(result: dict) -> str:
+    """The end-of-run summary of ``run_evolution``'s result (its last log row).
+
+    A run in which no candidate was stable (every fitness -inf: unstable physics, so
+    ``best_fitness`` is None) completed all the same: the line says so, and the status
+    stays 0 (the run is not bad input; its best.json is a gait no better than the rest).
+    """
+    if result["best_fitness"] is None:
+        n = result.get("num_unstable")
+        return (
+            f"done: no candidate was stable ({n} of the last generation unstable physics, "
+            f"none with a fitness); best.json is not better than any other -> "
+            f"{result['best_path']}"
+        )
+
+    def m(key: str) -> str:
+        return "n/a" if result.get(key) is None else f"{result[key]:.3f} m"
+
+    return (
+        f"done: best fitness {result['best_fitness']:+.4f}, distance {m('best_distance_m')}, "
+        f"ABS {m('best_abs_m')} -> {result['best_path']}"
     )
 
 
@@ -263,14 +283,14 @@ def resume(run_dir, workers, backend, address, allow_pickle) -> None:
 def _format_metrics(r: dict) -> str:
     fall = f"yes, at {r['time_to_fall_s']:.2f} s" if r["fell"] else "no"
     zmp = "n/a" if r["zmp_error_m"] is None else f"{r['zmp_error_m'] * 1000:.1f} mm"
-    played = (
-        f"{r['play_s']:.1f} s of {r['period_s']:.2f} s cycles"
+    played = (  # :g: a 25 ms play is 0.025 s, not 0.0
+        f"{r['play_s']:g} s of {r['period_s']:.2f} s cycles"
         if "speed_m_s" in r
         else f"{r['cycles']} cycles of {r['period_s']:.2f} s"
     )
     rows = [
         f"gait {r['gait']} on a {r['mass_kg']:.2f} kg robot, {played} "
-        f"({r['sim_time_s']:.1f} s simulated)",
+        f"({r['sim_time_s']:g} s simulated)",
         f"  distance (eq. 2.4)        {r['distance_m']:+.3f} m",
         f"  dx, dy                    {r['dx_m']:+.3f} m, {r['dy_m']:+.3f} m",
         f"  straightness (eq. 4.1)    {r['straightness_m']:+.3f} m",
