@@ -73,7 +73,7 @@ def mutated_motion(draw: st.DrawFn) -> bytes:
 @settings(
     max_examples=200,
     derandomize=True,
-    deadline=3000,
+    deadline=None,  # wall-clock: grows with the machine's load; the CPU time is bounded below
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(data=mutated_motion(), pages=st.sampled_from(["1-2", "1", "2", "1-3"]))
@@ -81,10 +81,10 @@ def test_import_of_mutated_files_is_clean_or_one_line(tmp_path_factory, capsys, 
     folder = tmp_path_factory.mktemp("fuzz")
     source, out = folder / "in.mtn", folder / "out.json"
     source.write_bytes(data)
-    start = time.monotonic()
+    start = time.process_time()  # CPU time: what the import costs, whatever the load
     code = main(["import", str(source), "--pages", pages, "--out", str(out)])
     captured = capsys.readouterr()
-    assert time.monotonic() - start < 3.0
+    assert time.process_time() - start < 3.0
     assert "Traceback" not in captured.err
     if code == 0:
         gait = load_gait_file(out)  # valid, and loads

@@ -95,9 +95,9 @@ STRICT = {
 @pytest.mark.parametrize("case", STRICT)
 def test_what_protects_the_robot_stays_strict(tmp_path, capsys, case):
     data, needle = STRICT[case]
-    start = time.monotonic()
+    start = time.process_time()  # CPU time: what the refusal costs, whatever the load
     code, out, err = _import(tmp_path, data, "bad", capsys)
-    assert time.monotonic() - start < 1.0
+    assert time.process_time() - start < 1.0
     assert code == 2, err
     (line,) = err.strip().splitlines()
     assert line.startswith("evogait: error: ") and needle in line, line
@@ -108,7 +108,7 @@ def test_import_step_ms_is_bounded(tmp_path, capsys):
     code, out, err = _import(tmp_path, CLEAN, "tiny", capsys, "--step-ms", "1e-9")
     assert code == 2 and "raise --step-ms" in err and not out.exists()
     code, out, err = _import(tmp_path, CLEAN, "nan", capsys, "--step-ms", "nan")
-    assert code == 2 and "--step-ms must be a positive number" in err
+    assert code == 2 and "'nan' is not a finite number" in err and "--step-ms" in err
 
 
 def _cli(*args: str, **kwargs) -> subprocess.CompletedProcess:
@@ -149,14 +149,14 @@ def test_extreme_inputs_through_the_real_cli(tmp_path, gait_file):
         (["import", str(clean), "--pages", "1-2", "--out", str(missing / "g.json")],
          "does not exist"),
         (["export", str(gait_file), "--format", "mtn", "--steps", str(10**9),
-          "--out", str(tmp_path / "b.mtn")], "a motion file holds 255"),
+          "--out", str(tmp_path / "b.mtn")], "'--steps': 1000000000 is outside"),
         (["export", str(gait_file), "--format", "cm530-c", "--step-ms", "1e-9",
           "--out", str(tmp_path / "fw")], "raise --step-ms"),
     ]  # fmt: skip
     for args, needle in cases:
-        start = time.monotonic()
+        start = _children_cpu_s()
         done = _cli(*args)
-        elapsed = time.monotonic() - start
+        elapsed = _children_cpu_s() - start
         _one_line_exit_2(done, needle)
         assert elapsed < 1.0 + _startup_s(), (args, elapsed)
     assert not missing.parent.exists()
@@ -168,12 +168,19 @@ def test_extreme_inputs_through_the_real_cli(tmp_path, gait_file):
 _STARTUP: list[float] = []
 
 
+def _children_cpu_s() -> float:
+    """CPU seconds used by this process' finished children: unlike wall-clock time, it
+    does not grow when other jobs load the machine."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def _startup_s() -> float:
-    """How long the interpreter and evogait take to start here (not part of the budget)."""
+    """CPU time the interpreter and evogait take to start here (not part of the budget)."""
     if not _STARTUP:
-        start = time.monotonic()
-        subprocess.run([sys.executable, "-c", "import evogait.cli"], check=True, timeout=20)
-        _STARTUP.append(time.monotonic() - start)
+        start = _children_cpu_s()
+        subprocess.run([sys.executable, "-c", "import evogait.cli"], check=True, timeout=60)
+        _STARTUP.append(_children_cpu_s() - start)
     return _STARTUP[0]
 
 

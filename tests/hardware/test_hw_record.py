@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from ax12_emulator import AX12Bus, interrupt_after_syncs
 from click.testing import CliRunner
-from hw_helpers import LATENCY, PRESENT, check_every_command_was_safe
+from hw_helpers import LATENCY, PRESENT, check_every_command_was_safe, small_gait
 
 from evogait.cli import cli, main
 from evogait.hardware.calibration import Calibration, save_calibration
@@ -26,8 +26,20 @@ TAU_S = 0.03
 # and every reading follows the emulated servo's law at the bus' own clock.
 
 
+ROOMY = ("--step-ms", "100")
+"""Rows 100 ms apart for the gait recordings: room for a full sample (10 reads) between
+two rows even where a loaded machine makes one read take 10 ms."""
+
+
+@pytest.fixture
+def gait():
+    """The small gait at 1 s a cycle: 10 rows of 100 ms (ROOMY)."""
+    return small_gait(period_s=1.0)
+
+
 def _record(*args: str):
-    return CliRunner().invoke(cli, ["record", *args, *LATENCY])
+    roomy = () if "--test" in args else ROOMY
+    return CliRunner().invoke(cli, ["record", *args, *LATENCY, *roomy])
 
 
 def _check_samples_are_bus_answers(rec, received, answers, tau_s: float = TAU_S) -> int:
@@ -91,7 +103,7 @@ def test_record_a_gait(tmp_path, gait, gait_file):
     assert rec.kind == "gait" and rec.mass_kg == 1.7
     assert rec.sampled_ids == tuple(GAIT_IDS)  # --sample moving: the legs
     sent = np.asarray([[s[i][0] for i in range(1, 19)] for s in syncs[1:]])  # after the ramp
-    plan = make_plan(gait, Calibration())
+    plan = make_plan(gait, Calibration(), step_ms=float(ROOMY[1]))
     assert (rec.goal_ticks == sent).all() and (sent == np.vstack([plan.ticks] * 2)).all()
     assert rec.goal_t_s[0] == 0.0 and (np.diff(rec.goal_t_s) > 0).all()
     assert (np.diff(rec.sample_t_s.ravel()) > 0).all() and rec.sample_t_s.min() > 0
@@ -221,6 +233,7 @@ def test_ctrl_c_mid_recording_switches_torque_off_and_saves(tmp_path, gait_file)
                 "--cycles",
                 "0",
                 *LATENCY,
+                *ROOMY,
             ],
         )
         torque = emu.torque()
