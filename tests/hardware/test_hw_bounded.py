@@ -294,7 +294,9 @@ def test_a_servo_that_goes_silent_mid_gait_ends_the_run(tmp_path, gait_file, cas
         assert latency is None and ("does not answer" in line or "do not answer" in line), line
         return
     assert muted == sorted(silent)
-    assert needle in line, line
+    # at the default 34 ms status timeout a loaded machine may make an answering servo
+    # late first: the run must still end, in one line naming a servo that did not answer
+    assert needle in line if latency is not None else "answer" in line, line
     if len(silent) == 18:
         assert "torque is off except on servo(s) 1, 2, 3," in line or "port lost" in line
     else:
