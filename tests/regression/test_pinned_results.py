@@ -12,6 +12,16 @@ numbers; no tolerance: evaluation is deterministic):
 - ``*_servo.json``, the curriculum hand-over and the quick default: re-made when issue 11
   replaced the servo model by the measured one (quick default best +0.6387 -> +0.6807);
   the CM-530 and .mtn exports of the original are unchanged since 34c1861.
+- ``curriculum_*`` and ``quick_*``: re-made in issue 20, when ``search.keep_start`` (on
+  for new configs and the quick default) began to score each stage's start gait once at
+  its generation 0 and keep it as the stage's best until beaten: generation 0 logs one
+  more evaluation and 'start_fitness', every row 'best_is_start', and a best the start
+  still leads is the start gait. The quick default is pinned on 2 of its 20 generations
+  (its config otherwise as built in; the 20-generation pin cost 471 s on a slow machine):
+  the start, the original at +0.5859, leads both, so quick_best.json is the original.
+  They were re-made on a 2-core AMD EPYC (numpy SIMD X86_V3, no AVX-512), where the
+  curriculum pin of before already differed in the last digits (e.g. stage 2's best
+  +0.1443329236188443 -> ...885966): floating point of another CPU, not a redesign.
 """
 
 from __future__ import annotations
@@ -48,6 +58,23 @@ def evogait(*args: str, cwd: Path, timeout: float = 900) -> subprocess.Completed
 def rows(run: Path) -> list[dict]:
     out = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines() if x]
     return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in out]
+
+
+def final_state(run: Path) -> dict:
+    """The newest checkpoint's population (its SHA-256), fitness and start record."""
+    import hashlib
+
+    import numpy as np
+
+    from evogait.evolve.checkpoint import find_latest, load_checkpoint
+
+    state = load_checkpoint(find_latest(run))
+    population = np.ascontiguousarray(state["population"], dtype="<f8")
+    return {
+        "population_sha256": hashlib.sha256(population.tobytes()).hexdigest(),
+        "fitness": state["fitness"].tolist(),
+        "start": state.get("start"),
+    }
 
 
 @pytest.mark.parametrize("mass, pinned", [(0.58, "sim_058.json"), (1.7, "sim_170.json")])
@@ -91,12 +118,37 @@ def test_curriculum_hand_over(tmp_path):
     assert rows(run) == json.loads((DATA / "curriculum_rows.json").read_text())
 
 
-@pytest.mark.slow
+QUICK_PIN_GENERATIONS = 2
+"""Generations of the quick default's pin: its whole code path in about a minute."""
+
+
 def test_quick_default(tmp_path):
-    """The README's main job (about 2.5 min on 2 cores)."""
-    evogait("evolve", "--out", "run", cwd=tmp_path)
+    """The README's main job (``evogait evolve``, the built-in config) on 2 generations."""
+    from evogait.evolve.config import QUICK, with_overrides
+
+    evogait("evolve", "--generations", str(QUICK_PIN_GENERATIONS), "--out", "run", cwd=tmp_path)
     run = tmp_path / "run"
+    # Every section as the default has it; only the generations are fewer.
+    made = json.loads((run / "config.json").read_text())
+    short = with_overrides(QUICK, {"generations": QUICK_PIN_GENERATIONS})
+    assert made == short.model_dump(mode="json")
     assert (run / "best.json").read_bytes() == (DATA / "quick_best.json").read_bytes()
     pinned = json.loads((DATA / "quick_rows.json").read_text())
     assert rows(run) == pinned
-    assert pinned[-1]["best_fitness"] == 0.6807127285816283
+    # The original gait's score, which no member of these generations reaches.
+    assert pinned[0]["start_fitness"] == 0.5859111376159034
+    assert [r["best_fitness"] for r in pinned] == [0.5859111376159034] * 2
+    assert [r["best_is_start"] for r in pinned] == [True, True]
+    # The GA's last generation itself, bit for bit (best.json is the start gait).
+    assert final_state(run) == json.loads((DATA / "quick_state.json").read_text())
+
+
+def test_the_quick_default_is_what_the_readme_says():
+    """Population 24, 20 generations, 0.58 kg, ABS unweighted, the start gait kept."""
+    from evogait.evolve.config import QUICK
+
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    assert "the built-in quick default (population 24, 20 generations, 0.58 kg" in readme
+    assert QUICK.search.population_size == 24 and QUICK.search.keep_start
+    assert [(st.mass_kg, st.generations) for st in QUICK.stages] == [(0.58, 20)]
+    assert QUICK.search.init.gait == "original" and QUICK.fitness.abs == 0.0
