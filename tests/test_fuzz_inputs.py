@@ -171,7 +171,7 @@ def test_fuzzed_gait_files_load_or_give_one_line(document: Any) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "gait.json"
         path.write_text(_text(document))
-        start = time.monotonic()
+        start = time.process_time()
         try:
             gait = load_gait(str(path))
         except GaitFileError as exc:
@@ -181,7 +181,7 @@ def test_fuzzed_gait_files_load_or_give_one_line(document: Any) -> None:
         else:
             event("loaded")
             _check_loaded_gait(gait)
-        assert time.monotonic() - start < 2.0
+        assert time.process_time() - start < 2.0
 
 
 @FUZZ
@@ -255,7 +255,7 @@ def test_fuzzed_configs_load_or_give_one_line(document: Any, kind: str) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"run.{kind}"
         path.write_text(_toml(document) if kind == "toml" else _text(document))
-        start = time.monotonic()
+        start = time.process_time()
         try:
             cfg = load_config(path)
         except ConfigError as exc:
@@ -265,7 +265,7 @@ def test_fuzzed_configs_load_or_give_one_line(document: Any, kind: str) -> None:
         else:
             event("loaded")
             _check_loaded_config(cfg)
-        assert time.monotonic() - start < 2.0
+        assert time.process_time() - start < 2.0
 
 
 @FUZZ
@@ -279,10 +279,12 @@ def test_valid_configs_load(document: dict, kind: str) -> None:
 
 # ------------------------------------------------------- the CLI, end to end
 def run_cli(capsys: pytest.CaptureFixture, *args: str) -> tuple[int, str, str, float]:
+    """Exit status, stdout, stderr and the CPU seconds the command took: "refused at once"
+    is measured in this process's CPU time, which a busy machine does not stretch."""
     capsys.readouterr()
-    start = time.monotonic()
+    start = time.process_time()
     code = main(list(args))
-    elapsed = time.monotonic() - start
+    elapsed = time.process_time() - start
     out, err = capsys.readouterr()
     return code, out, err, elapsed
 

@@ -406,11 +406,11 @@ def test_integer_beyond_4300_digits(tmp_path: Path) -> None:
 def test_a_million_motor_ids_is_refused_quickly(tmp_path: Path) -> None:
     document = good_document()
     document["motor_ids"] = [9] * 1_000_000
-    start = time.monotonic()
+    start = time.process_time()  # CPU time: a busy machine does not stretch it
     assert "more than" in load_error(tmp_path, document)
     with pytest.raises(ValueError, match="the robot has 18"):
         MatrixGait(table=[[500.0]] * 100_000, motor_ids=[9] * 100_000)
-    assert time.monotonic() - start < 1.0
+    assert time.process_time() - start < 1.0
 
 
 def test_deep_nesting_is_refused(tmp_path: Path) -> None:

@@ -263,3 +263,20 @@ def test_load_recording_of_a_truncated_or_corrupt_file(tmp_path, gait_file):
         with pytest.raises(RecordingError) as info:
             load_recording(path)
         assert "\n" not in str(info.value), what
+
+
+def test_a_recording_with_no_full_sample_says_so_and_claims_no_file(tmp_path, gait_file):
+    # 1 ms rows leave no room for 18 reads: the gait plays, nothing can be sampled. The
+    # command used to end with "wrote OUT" and status 0 though no file existed.
+    out = tmp_path / "rec.json"
+    every = ",".join(map(str, range(1, 19)))
+    with AX12Bus(tmp_path, positions=PRESENT, tau_s=TAU_S) as emu:
+        result = CliRunner().invoke(
+            cli, ["record", str(gait_file), "--port", str(emu.path), "--out", str(out),
+                  *LATENCY, "--step-ms", "1", "--sample", every],
+        )  # fmt: skip
+        torque = emu.torque()
+    assert result.exit_code == 2, result.output
+    assert "no recording written" in result.output and "wrote" not in result.output
+    assert not out.exists() and set(torque.values()) == {0}
+    check_every_command_was_safe(emu)

@@ -501,6 +501,8 @@ def record(
     def log(line: str) -> None:
         click.echo(f"evogait: {line}", err=True)
 
+    written: list[str] = []  # what save wrote, if anything
+
     def save(recorder: Recorder) -> str:
         recording = recorder.recording(plan, kind, mass_kg, settings)
         if recording is None:
@@ -512,6 +514,7 @@ def record(
             save_recording(recording, path)  # type: ignore[arg-type]
         except OSError as error:
             raise HardwareError(f"{out}: cannot write the recording: {error}") from None
+        written.append(str(path))
         return (
             f"recording of {recording.sample_t_s.shape[0]} samples "  # type: ignore[union-attr]
             f"({recording.sample_rate_hz:.1f}/s) written to {out}"  # type: ignore[union-attr]
@@ -522,6 +525,12 @@ def record(
         log(f"recording servo(s) {', '.join(map(str, sampled))}")
         report = record_plan(bus, plan, recorder, save, cycles=cycles, stop=stop, log_fn=log)
     num = len(recorder.rows)
+    if not written:  # the gait played, but no read fitted between its rows
+        raise HardwareError(
+            f"no full sample of servo(s) {', '.join(map(str, sampled))} fitted between the "
+            f"{len(recorder.goal_t)} goal rows: no recording written (sample fewer servos, "
+            "or a longer --step-ms)"
+        )
     click.echo(
         f"recorded {len(recorder.goal_t)} goal rows and {num} samples of "
         f"{len(sampled)} servo(s); latest step {report.max_late_ms:.1f} ms late; wrote {out}"
