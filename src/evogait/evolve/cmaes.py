@@ -46,6 +46,14 @@ from evogait.evolve.state import CMAState
 PENALTY = 1e12
 """What CMA is told (it minimises) for a NaN or -inf fitness: worse than any real gait."""
 
+_REPLAYED: dict[tuple, tuple] = {}
+"""The last replay ``check_told`` made (key -> (pycma object, X)), used once by the ask
+that follows, so a resume replays a stage's history once, not twice."""
+
+
+def _replay_key(state: CMAState) -> tuple:
+    return (state.seed, state.mean.tobytes(), state.history.tobytes(), state.population.tobytes())
+
 
 def cma_values(fitness: np.ndarray) -> list[float]:
     """pycma's objective values of ``fitness``: -fitness, non-finite ones ``PENALTY``."""
@@ -136,6 +144,23 @@ class CMAES:
             )
         return es, xs
 
+    def check_told(self, state: CMAState, rows: Sequence[dict]) -> None:
+        """Refuse a told state (a checkpoint's) that this CMA did not reach.
+
+        Each generation of its history must have the mean and worst fitness its stage's
+        log row has (``rows``, in order), and replaying the history must ask its
+        population again. Raises ValueError naming which does not hold.
+        """
+        for k, (fit, row) in enumerate(zip(state.history, rows, strict=False)):
+            finite = fit[np.isfinite(fit)]
+            mean = float(finite.mean()) if finite.size else None
+            worst = float(finite.min()) if finite.size else None
+            if row.get("mean_fitness", mean) != mean or row.get("worst_fitness", worst) != worst:
+                raise ValueError(f"CMA-ES history of generation {k} is not the one logged")
+        replayed = self.replay(state)
+        _REPLAYED.clear()
+        _REPLAYED[_replay_key(state)] = replayed
+
     def _matches(self, state: CMAState, asked: bool) -> bool:
         if self._live is None:
             return False
@@ -160,8 +185,8 @@ class CMAES:
             es = self._new(state.mean, seed)
         elif self._matches(state, asked=False):
             es = self._live[3]
-        else:  # a resumed run: rebuild by replaying the stage's history
-            es, _ = self.replay(state)
+        else:  # a resumed run: rebuilt by replaying the stage's history (once)
+            es, _ = _REPLAYED.pop(_replay_key(state), None) or self.replay(state)
         xs = es.ask()
         genomes = self._ticks(xs, state.mean)
         self._live = (seed, state.history, xs, es)

@@ -276,6 +276,22 @@ class NSGA2:
         """Mean over genes of the population's standard deviation, in ticks."""
         return diversity(state.population)
 
+    def check_told(self, state: NSGAState, rows: Sequence[dict] = ()) -> None:
+        """Refuse a told state (a checkpoint's) whose objectives, ranks or crowding
+        distances are not what ``tell`` makes of its members' metrics and fitness.
+
+        Raises ValueError naming which; KeyError or TypeError for metrics that are not
+        an evaluation's."""
+        natural = obj.values(self.names, state.metrics, state.fitness)
+        if not np.array_equal(natural, state.objectives, equal_nan=True):
+            raise ValueError("NSGA-II objectives are not those of its members' metrics")
+        v = None
+        if self.cfg.nsga2.falls == "constraint":
+            v = obj.violations(state.metrics, state.fitness)
+        rank, crowding = rank_and_crowding(obj.minimised(self.names, natural), v)
+        if not (np.array_equal(rank, state.rank) and np.array_equal(crowding, state.crowding)):
+            raise ValueError("NSGA-II ranks or crowding distances are not those of its objectives")
+
     def front(self, state: NSGAState) -> np.ndarray:
         """Indices of the first front's usable members, best in the first objective first.
 
@@ -379,6 +395,7 @@ def load_front(run_dir: str | Path, *, allow_pickle: bool = False) -> dict[str, 
     """
     from evogait.evolve.checkpoint import CheckpointError, latest_intact
     from evogait.evolve.problem import make_run_problem, start_gait
+    from evogait.evolve.restore import check_checkpoint
     from evogait.evolve.rundir import RunDirError, read_config
     from evogait.gait import GaitFileError
 
@@ -394,6 +411,8 @@ def load_front(run_dir: str | Path, *, allow_pickle: bool = False) -> dict[str, 
             )
         found = latest_intact(run_dir, sha, allow_pickle=allow_pickle, warn_fn=lambda _: None)
         template = start_gait(cfg)
+        if found is not None:  # one the run reached, every array checked
+            check_checkpoint(found[1], cfg, template, str(found[0]))
     except (RunDirError, CheckpointError, GaitFileError) as exc:
         raise FrontError(str(exc)) from None
     if found is None:

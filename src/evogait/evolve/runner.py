@@ -43,6 +43,7 @@ from evogait.evolve import make_strategy
 from evogait.evolve.checkpoint import CheckpointError, latest_intact, save_checkpoint
 from evogait.evolve.config import ConfigError, RunConfig, with_overrides
 from evogait.evolve.problem import make_run_problem, run_eval_spec, start_gait
+from evogait.evolve.restore import check_arrays
 from evogait.evolve.rundir import (
     EXECUTION_KEYS,
     RunDirError,
@@ -205,6 +206,7 @@ def _check_state(state: dict, cfg: RunConfig, template: Gait, source: str) -> No
     if problem:
         raise CheckpointError(f"{source}: does not belong to this run ({problem})")
     _check_start(state, cfg, source)
+    check_arrays(state, cfg, template, source)  # every array, per strategy
 
 
 def _best_gait_doc(cfg, problem, state: GAState, stage: int, generation: int,

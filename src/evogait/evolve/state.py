@@ -3,9 +3,44 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class Expected:
+    """What a run's config implies of the state its checkpoint of one generation holds."""
+
+    population_size: int
+    """P, the members a told state holds."""
+    genome_shape: tuple[int, ...]
+    """(M, T) of one genome."""
+    lo: float
+    hi: float
+    """Gene bounds of the run's strategy."""
+    generations_told: int
+    """Generations told in the checkpoint's stage (its generation + 1)."""
+    num_objectives: int = 0
+    """NSGA-II's objectives (0 for other strategies)."""
+
+
+def _why_not(name: str, a: Any, dtype: type, shape: tuple, finite: str = "finite") -> str | None:
+    """Why array ``a`` is not a ``dtype`` array of ``shape`` with ``finite`` values
+    ('finite', 'no_nan': -inf/inf allowed, 'told': no NaN and no +inf), or None."""
+    if not isinstance(a, np.ndarray) or a.dtype != np.dtype(dtype):
+        return f"{name} is not {np.dtype(dtype).name}"
+    if a.shape != shape:
+        return f"{name} shape {a.shape} != {shape}"
+    if a.dtype.kind == "f":
+        bad = {
+            "finite": ~np.isfinite(a),
+            "no_nan": np.isnan(a),
+            "told": np.isnan(a) | (a == np.inf),
+        }[finite]
+        if bad.any():
+            return f"{name} holds {'NaN or inf' if finite == 'finite' else 'NaN'} values"
+    return None
 
 
 @dataclass(frozen=True)
@@ -21,6 +56,9 @@ class GAState:
     """(P,) fitness; NaN marks a member not evaluated yet (asked, not told)."""
     metrics: tuple[dict | None, ...]
     """Each member's metrics (None until told): elites carry theirs into the next generation."""
+
+    EXTRA: ClassVar[dict[str, type]] = {}
+    """A strategy's own arrays, field -> dtype (none for the thesis GA)."""
 
     @property
     def pending(self) -> np.ndarray:
@@ -58,6 +96,47 @@ class GAState:
     def best_index(self) -> int:
         """Index of the fittest evaluated member (the lowest on ties; -inf/NaN never win)."""
         return int(np.argmax(np.where(np.isfinite(self.fitness), self.fitness, -np.inf)))
+
+    @classmethod
+    def check_told(cls, data: dict, expect: Expected):
+        """The told state a checkpoint of a run holds, every array checked first.
+
+        ``data`` is a checkpoint's state dict: the population, fitness, metrics and exactly
+        this class's ``EXTRA`` arrays, each of its dtype, shape and range as ``expect``
+        implies (``_check``), with every member told. Nothing is cast or repaired.
+
+        Returns:
+          The state (``from_dict``). Raises ValueError naming the first thing that is not.
+        """
+        p, shape = expect.population_size, (expect.population_size, *expect.genome_shape)
+        pop, fit = data.get("population"), data.get("fitness")
+        why = _why_not("population", pop, np.float64, shape) or _why_not(
+            "fitness", fit, np.float64, (p,), "told"
+        )
+        if why:
+            raise ValueError(why)
+        if pop.size and (pop.min() < expect.lo or pop.max() > expect.hi):
+            raise ValueError(f"population genes outside [{expect.lo:g}, {expect.hi:g}]")
+        metrics = data.get("metrics")
+        if not isinstance(metrics, list | tuple) or len(metrics) != p:
+            raise ValueError(f"not {p} members' metrics")
+        if not all(isinstance(m, dict) for m in metrics):
+            raise ValueError("a member without metrics (not told)")
+        extra = data.get("strategy_state") or {}
+        if set(extra) != set(cls.EXTRA):
+            have = ", ".join(sorted(extra)) or "none"
+            want = ", ".join(sorted(cls.EXTRA)) or "none"
+            raise ValueError(f"strategy arrays {have}, expected {want}")
+        for key, dtype in cls.EXTRA.items():
+            if not isinstance(extra[key], np.ndarray) or extra[key].dtype != np.dtype(dtype):
+                raise ValueError(f"strategy array {key} is not {np.dtype(dtype).name}")
+        state = cls.from_dict(data)
+        cls._check_told(state, expect)
+        return state
+
+    @classmethod
+    def _check_told(cls, state, expect: Expected) -> None:
+        """Refuse a strategy's arrays that do not fit ``expect`` (default: none)."""
 
 
 class _StrategyState(GAState):
@@ -123,6 +202,24 @@ class CMAState(_StrategyState):
     history: np.ndarray | None = None
     """(G, P) fitness of the G generations told in this stage (the last is ``fitness``)."""
 
+    @classmethod
+    def _check_told(cls, state: CMAState, expect: Expected) -> None:
+        why = _why_not("mean", state.mean, np.float64, expect.genome_shape) or _why_not(
+            "history",
+            state.history,
+            np.float64,
+            (expect.generations_told, expect.population_size),
+            "told",
+        )
+        if why:
+            raise ValueError(f"CMA-ES {why}")
+        if state.mean.size and (state.mean.min() < expect.lo or state.mean.max() > expect.hi):
+            raise ValueError(f"CMA-ES mean outside [{expect.lo:g}, {expect.hi:g}]")
+        if not isinstance(state.seed, int) or not 1 <= state.seed < 2**31 - 1:
+            raise ValueError("CMA-ES seed is not one CMA draws")
+        if not np.array_equal(state.history[-1], state.fitness):
+            raise ValueError("CMA-ES history does not end with the generation's fitness")
+
 
 @dataclass(frozen=True)
 class NSGAState(_StrategyState):
@@ -159,3 +256,20 @@ class NSGAState(_StrategyState):
             or (crowding.shape != (n,))
         ):
             raise ValueError(f"NSGA-II state arrays do not match its {n} members")
+
+    @classmethod
+    def _check_told(cls, state: NSGAState, expect: Expected) -> None:
+        p = expect.population_size
+        why = (
+            _why_not(
+                "objectives", state.objectives, np.float64, (p, expect.num_objectives), "no_nan"
+            )  # fmt: skip
+            or _why_not("rank", state.rank, np.int64, (p,))
+            or _why_not("crowding", state.crowding, np.float64, (p,), "no_nan")
+        )
+        if why:
+            raise ValueError(f"NSGA-II {why}")
+        if np.isinf(state.objectives).any():
+            raise ValueError("NSGA-II objectives hold inf values")
+        if (state.rank < 0).any() or (state.crowding < 0).any():
+            raise ValueError("NSGA-II rank or crowding is negative (not told)")

@@ -144,6 +144,12 @@ def load_run(run_dir: str | Path, *, allow_pickle: bool = False) -> RunData:
     if current is not None:
         bests.append(current)
     total = sum(st.generations for st in cfg.stages)
+    if rows and all(r.get("best_fitness") is None for r in rows):
+        notes.append(
+            f"no candidate was stable: every one of the {len(rows)} logged generations "
+            "has no best fitness (all unstable physics), so the best gaits shown are "
+            "no better than any other"
+        )
     return RunData(run_dir, cfg, rows, template, bests, total, notes)
 
 
@@ -277,6 +283,18 @@ class GaitResult:
         """Samples the metrics use: up to and including the fall."""
         n = self.traj.num_samples
         return slice(0, n if self.fall_index is None else self.fall_index + 1)
+
+
+def no_sample_notes(results: Sequence[GaitResult]) -> list[str]:
+    """A note for each gait whose rollout went unstable before its first sample: its
+    lines in the figures are empty and it has no video clip."""
+    return [
+        f"{r.entry.label}: {r.metrics.get('error') or 'unstable physics'} before the "
+        "first sample, so its trajectory is empty: its figure lines are empty and it has "
+        "no video clip"
+        for r in results
+        if r.traj.num_samples == 0
+    ]
 
 
 def simulate_entries(

@@ -1,0 +1,98 @@
+"""Whether a checkpoint's state is one its run reached: one test for resume, report and front.
+
+A checkpoint verifies its own digest, but whoever edits its arrays can recompute that.
+What no edit can fake is agreement with the run: every array has the dtype, shape and
+range the run's config implies, for its strategy (``state.GAState.check_told``), and the
+numbers agree with each other and with the log: the arrays give the checkpoint's last
+log row again (best, mean and worst fitness, the best's metrics, falls, diversity),
+whose rows ``rundir.RunLog.check_against`` holds against ``metrics.jsonl``; CMA-ES's
+history has each logged generation's fitness and replays to its population, and
+NSGA-II's objectives, ranks and crowding are those its metrics give
+(``check_told`` of each strategy). The header's JSON holds numbers only, and its stage
+bests are gait documents.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from evogait.evolve.checkpoint import CheckpointError
+from evogait.evolve.state import Expected
+from evogait.gait import GaitFileError, gait_from_dict
+
+_NOT_LOGGED = frozenset({"num_evals", "evaluations"})
+"""Row fields of the generation's evaluations, which a told state no longer holds."""
+
+
+def check_checkpoint(state: dict, cfg: Any, template: Any, source: str) -> None:
+    """Refuse a checkpoint's state (``checkpoint.load_checkpoint``) that is not one this
+    run reached: its progress, history and stage bests (the runner's check), then
+    ``check_arrays``. Raises CheckpointError: ``<source>: does not belong to this run (...)``.
+    """
+    from evogait.evolve.runner import _check_state
+
+    _check_state(state, cfg, template, source)
+
+
+def check_arrays(state: dict, cfg: Any, template: Any, source: str) -> None:
+    """Refuse a checkpoint whose arrays this run's config cannot have produced.
+
+    Args:
+      state: a checkpoint's state dict whose stage, generation, population shape and
+        history the runner has checked.
+      cfg: the run's config.
+      template: its start gait.
+      source: the checkpoint, as the message names it.
+
+    Raises CheckpointError (one line) naming the first thing that does not agree.
+    """
+    try:
+        why = _why_not(state, cfg, template)
+    except (KeyError, TypeError, AttributeError, IndexError) as exc:
+        why = f"its members' metrics are not an evaluation's ({type(exc).__name__})"
+    if why:
+        raise CheckpointError(f"{source}: does not belong to this run ({why})")
+
+
+def _why_not(state: dict, cfg: Any, template: Any) -> str | None:
+    from evogait.evolve import make_strategy
+    from evogait.evolve.problem import make_run_problem
+    from evogait.evolve.rundir import TIMING_KEYS
+    from evogait.evolve.runner import _row
+
+    s, g = state["stage"], state["generation"]
+    strategy = make_strategy(cfg.search.strategy, cfg.search)
+    expect = Expected(
+        population_size=cfg.search.population_size,
+        genome_shape=tuple(make_run_problem(cfg, template).genome_shape),
+        lo=strategy.lo,
+        hi=strategy.hi,
+        generations_told=g + 1,
+        num_objectives=len(getattr(strategy, "names", ())),
+    )
+    try:
+        json.dumps([state["history"], state["metrics"], state.get("start")], allow_nan=False)
+    except ValueError:
+        return "its header holds NaN or inf"
+    for k, doc in enumerate(state["stage_bests"], start=1):
+        try:
+            gait_from_dict(doc, f"stage {k} best")
+        except GaitFileError:
+            return f"its stage {k} best is not a gait document"
+    try:
+        told = strategy.state_class.check_told(state, expect)
+        if hasattr(strategy, "check_told"):
+            rows = [r for r in state["history"] if r.get("stage") == s + 1]
+            strategy.check_told(told, rows)
+    except ValueError as exc:
+        return str(exc)
+    row = _row(cfg, s, g, told, strategy.diversity(told), [], 1.0, start=state.get("start"))
+    logged = state["history"][-1]
+    for key, value in row.items():
+        if key in logged and key not in TIMING_KEYS | _NOT_LOGGED and logged[key] != value:
+            return f"its arrays do not give its last log row's {key}"
+    return None
+
+
+__all__ = ["check_arrays", "check_checkpoint"]
