@@ -12,9 +12,11 @@ from click.testing import CliRunner
 from hw_helpers import LATENCY, PRESENT, check_every_command_was_safe, small_gait
 
 from evogait.cli import cli, main
+from evogait.hardware.bus import Bus
 from evogait.hardware.calibration import Calibration, save_calibration
 from evogait.hardware.plan import make_plan
-from evogait.hardware.recorder import decode_sample, signed
+from evogait.hardware.recorder import Recorder, decode_sample, signed
+from evogait.hardware.recorder import record as record_plan
 from evogait.hardware.recording import RecordingError, load_recording
 from evogait.robot.bioloid_a.constants import GAIT_IDS, READY_POSE_TICKS
 
@@ -280,3 +282,19 @@ def test_a_recording_with_no_full_sample_says_so_and_claims_no_file(tmp_path, ga
     assert "no recording written" in result.output and "wrote" not in result.output
     assert not out.exists() and set(torque.values()) == {0}
     check_every_command_was_safe(emu)
+
+
+def test_a_slow_first_estimate_of_a_read_expires(tmp_path, gait):
+    # The recorder reads only when its estimate of a read (from the last 32) fits before
+    # the next row. Learnt from a few slow reads (a busy moment), the estimate used to
+    # keep every later read from fitting, and so from ever being corrected: nothing more
+    # was recorded. Each gap without a read now forgets the oldest timing.
+    plan = make_plan(gait, Calibration(), step_ms=float(ROOMY[1]))  # 10 rows a cycle
+    emu = AX12Bus(tmp_path, positions=PRESENT, tau_s=TAU_S)
+    with emu, Bus(str(emu.path), 1_000_000, float(LATENCY[1]), plan.robot) as bus:
+        recorder = Recorder(bus, (13,), None, None)
+        recorder._durations.extend([0.5] * 32)  # as if the first reads took 0.5 s
+        record_plan(bus, plan, recorder, lambda r: "", cycles=6)
+    assert len(recorder.goal_t) == 60
+    assert len(recorder.rows) >= 1  # the estimate expired within the 60 rows
+    assert max(recorder._durations) < 0.5

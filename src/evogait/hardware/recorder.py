@@ -135,9 +135,16 @@ class Recorder(PlaybackObserver):
             and self._fits(deadline)
         ):
             self._set_slope(self.row_slopes[next_row])
+        num_read = 0
         while self.t0 is not None and not stop.is_set() and self._fits(deadline):
             self._read(self.sampled_ids[self._next])
             self._next = (self._next + 1) % len(self.sampled_ids)
+            num_read += 1
+        if num_read == 0 and self.t0 is not None and self._durations:
+            # A gap with no read forgets the oldest timing: estimates learnt from a few
+            # slow reads (a busy moment) expire after 32 such gaps, instead of keeping
+            # every later read from fitting, and so from ever correcting them.
+            self._durations.popleft()
         delay = deadline - time.monotonic()
         if delay > 0 and not stop.is_set():
             time.sleep(delay)
