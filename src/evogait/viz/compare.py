@@ -25,6 +25,7 @@ from evogait.viz.rundata import (
     RunData,
     RunReadError,
     load_run,
+    no_sample_notes,
     original_entry,
     simulate_entries,
 )
@@ -112,6 +113,8 @@ def build_comparison(
         + "</ul>"
     )
     mismatch = reproduction_notes(results)
+    for note in [n for r in runs for n in r.notes] + no_sample_notes(results):
+        page.text(f"<p><em>Note: {html.escape(note)}</em></p>")
     if mismatch:
         page.text(
             "<p><strong>Warning: some gaits do not reproduce their run's logged numbers "

@@ -277,9 +277,14 @@ class PathSeries:
     """Line keyword arguments (colour, line style)."""
 
     @property
+    def empty(self) -> bool:
+        """No sample: the rollout went unstable before its first (nothing to draw)."""
+        return len(self.time_s) == 0
+
+    @property
     def distance_m(self) -> np.ndarray:
         """Straight-line distance of P from its start (eq. 2.4) at each sample."""
-        d = self.p_pos[:, :2] - self.p_pos[0, :2]
+        d = self.p_pos[:, :2] - self.p_pos[:1, :2]
         return np.hypot(d[:, 0], d[:, 1])
 
 
@@ -311,7 +316,15 @@ def series_values(s: PathSeries, quantity: str) -> np.ndarray:
     if quantity == "distance":
         return s.distance_m
     axis = {"y": 1, "z": 2}[quantity]
-    return s.p_pos[:, axis] - s.p_pos[0, axis]
+    return s.p_pos[:, axis] - s.p_pos[:1, axis]
+
+
+NO_SAMPLES = " (unstable physics: no samples)"
+"""How a legend names a series without a sample, drawn as an empty line."""
+
+
+def _label(s: PathSeries) -> str:
+    return s.label + (NO_SAMPLES if s.empty else " (fell)" if s.fell else "")
 
 
 def plot_over_time(
@@ -329,12 +342,14 @@ def plot_over_time(
       title: overrides the default title.
 
     Returns:
-      The figure; line i is series i (cut to the shown time window).
+      The figure; line i is series i (cut to the shown time window; empty for a series
+      without samples, which the legend names as such).
     """
     default_title, ylabel = QUANTITIES[quantity]
     t_max = None
+    period = max((s.period_s for s in series), default=1.0)
     if max_cycles is not None:
-        t_max = max_cycles * max(s.period_s for s in series)
+        t_max = max_cycles * period
         default_title += f" (first {max_cycles} gait cycles)"
     with _style():
         fig = Figure(figsize=(8.5, 4.6), layout="constrained")
@@ -342,11 +357,11 @@ def plot_over_time(
         for s in series:
             keep = slice(None) if t_max is None else s.time_s <= t_max + 1e-9
             t, v = s.time_s[keep], series_values(s, quantity)[keep]
-            ax.plot(t, v, label=s.label + (" (fell)" if s.fell else ""), linewidth=1.5, **s.style)
-            if s.fell and t.size == s.time_s.size:
+            ax.plot(t, v, label=_label(s), linewidth=1.5, **s.style)
+            if s.fell and t.size and t.size == s.time_s.size:
                 ax.plot(t[-1], v[-1], marker="x", markersize=9, mew=2, color=s.style["color"])
-        period = max(s.period_s for s in series)
-        end = t_max if t_max is not None else max(float(s.time_s[-1]) for s in series)
+        ends = [float(s.time_s[-1]) for s in series if not s.empty]
+        end = t_max if t_max is not None else max(ends, default=period)
         for k in range(1, int(end / period + 1e-9) + 1):
             ax.axvline(k * period, color="0.75", linewidth=0.8, zorder=0)
         if quantity != "distance":
@@ -366,7 +381,9 @@ def plot_path(series: Sequence[PathSeries], title: str = "Path of P seen from ab
         ax = fig.subplots()
         for s in series:
             x, y = s.p_pos[:, 0], s.p_pos[:, 1]
-            ax.plot(x, y, label=s.label + (" (fell)" if s.fell else ""), linewidth=1.5, **s.style)
+            ax.plot(x, y, label=_label(s), linewidth=1.5, **s.style)
+            if s.empty:
+                continue
             ax.plot(x[0], y[0], marker="o", color=s.style["color"], markersize=5)
             if s.fell:
                 ax.plot(x[-1], y[-1], marker="x", markersize=9, mew=2, color=s.style["color"])

@@ -44,6 +44,7 @@ from evogait.viz.rundata import (
     GaitResult,
     RunData,
     load_run,
+    no_sample_notes,
     original_entry,
     simulate_entries,
 )
@@ -196,7 +197,7 @@ def build_report(
         f"</code> ({run.original.period_s:.2f} s per cycle), {cfg.simulation.servo} servo "
         f"model. {_evaluations(cfg, run.rows)} {start_line(run.rows)}</p>"
     )
-    for note in run.notes:
+    for note in run.notes + no_sample_notes(results):
         page.text(f"<p><em>Note: {html.escape(note)}</em></p>")
     if mismatch:
         page.text(
@@ -417,7 +418,7 @@ def _video_section(
 
     clips = []
     for r, name in ((original, "original gait"), (final, "evolved gait")):
-        if r is None:
+        if r is None or r.traj.num_samples == 0:  # unstable from the start: no frame
             continue
         model = build_model(r.robot)
         clips.append(
@@ -425,12 +426,14 @@ def _video_section(
                 model, r.traj, f"{name}, {r.entry.mass_kg:.2f} kg", r.metrics["time_to_fall_s"]
             )
         )
+    if not clips:
+        return "<p>No video: no gait shown has a single sample (see the notes above).</p>"
     info = vid.write_video(out / "video.mp4", clips, progress_fn=progress_fn)
     page.files.append(out / "video.mp4")
     what = (
         "the original (left) and the evolved gait (right)"
         if len(clips) == 2
-        else "the original gait"
+        else clips[0].title.split(", ")[0]
     )
     return (
         f'<figure><video controls preload="metadata" src="video.mp4" width="{info["width"]}">'
