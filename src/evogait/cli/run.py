@@ -183,11 +183,9 @@ def done_line(result: dict) -> str:
     stays 0 (the run is not bad input; its best.json is a gait no better than the rest).
     """
     if result["best_fitness"] is None:
-        n = result.get("num_unstable")
         return (
-            f"done: no candidate was stable ({n} of the last generation unstable physics, "
-            f"none with a fitness); best.json is not better than any other -> "
-            f"{result['best_path']}"
+            "done: no candidate was stable (every fitness -inf: unstable physics); "
+            f"best.json holds one, no better than the rest -> {result['best_path']}"
         )
 
     def m(key: str) -> str:
