@@ -149,8 +149,11 @@ def test_a_crafted_pickle_checkpoint_never_runs(tmp_path):
     assert snapshot(run) == before and not (tmp_path / "b").exists()
 
 
-def test_a_legacy_pickle_checkpoint_resumes_only_when_allowed(tmp_path, reference):
-    run = partial_run(tmp_path / "run", 1)
+def test_a_legacy_pickle_checkpoint_resumes_only_when_allowed(tmp_path):
+    # evogait 0.1 ran the thesis GA, which never scored its start gait (keep_start off).
+    run = partial_run(tmp_path / "run", 1, keep_start=False)
+    reference = create_run(parse_config({**TINY, "keep_start": False}), tmp_path / "ref")
+    run_evolution(reference)
     state = load_checkpoint(find_latest(run))
     keys = ("stage", "generation", "population", "fitness", "metrics", "history", "stage_bests")
     legacy = {k: state[k] for k in keys}  # what evogait 0.1 pickled
