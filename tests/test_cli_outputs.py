@@ -121,8 +121,11 @@ def test_report_and_compare_keep_to_their_own_folders(nsga_run, tmp_path, capsys
     mine = tmp_path / "site"
     mine.mkdir()
     (mine / "index.html").write_text("my own page")
+    (mine / "notes.txt").write_text("mine too")
     line = refused(capsys, "compare", nsga_run, "--out", mine)
     assert "not an evogait report" in line and (mine / "index.html").read_text() == "my own page"
+    assert main(["compare", str(nsga_run), "--out", str(mine), "--force"]) == 0
+    assert (mine / "notes.txt").read_text() == "mine too"  # other names are kept
 
 
 def test_a_report_folder_is_replaced_by_the_next_report(nsga_run, tmp_path):

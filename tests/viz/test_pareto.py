@@ -84,7 +84,7 @@ def test_export_writes_the_member_as_a_gait_file_that_replays(nsga_run, tmp_path
     "args, message",
     [
         (["--export", "99", "--out", "x.json"], "member 99 is not on the front"),
-        (["--export", "0", "--out", "x.json"], "member 0 is not on the front"),
+        (["--export", "0", "--out", "x.json"], "--export': 0 is outside 1..1000000"),
         (["--export", "1"], "give --export K and --out FILE.json together"),
         (["--export", "1", "--out", "x.txt"], "--out must name a .json gait file"),
         (["--plot", "f.gif"], "--plot must end in .png, .svg or .pdf"),

@@ -51,11 +51,11 @@ def build_comparison(
 
     Args:
       run_dirs: two or more run directories (one works too).
-      out_dir: report folder: new, empty or an earlier report (replaced); never a run
-        directory (``viz.page.prepare_dir``).
+      out_dir: report folder: it may hold an earlier report (replaced) and files of
+        other names (kept), and is never a run directory (``viz.page.prepare_dir``).
       progress_fn: progress_fn(task, done, total).
       allow_pickle: also read legacy pickle checkpoints (trusted run directories only).
-      force: write into a folder that holds other files too (report files replaced).
+      force: replace files of the report's names in a folder that is no earlier report.
 
     Returns:
       Same keys as build_report. Raises RunReadError (one line) for a bad run directory.

@@ -226,18 +226,20 @@ def prepare_dir(out: Path, force: bool = False) -> None:
     """Create ``out``; remove what an earlier report wrote there (and nothing else).
 
     The folder follows the one output rule (evogait.outputs): never a run directory,
-    never among its files. An existing folder that holds anything but an earlier
-    report is refused without ``force`` (and even then only report files are replaced).
+    never among its files. Files of the report's names that are not an earlier report
+    (index.html and data.json of one) are refused without ``force``; other files are
+    left alone.
     """
     check_output(out, folder=True)
-    if out.is_dir() and any(out.iterdir()) and not force and not is_report_folder(out):
-        raise OutputExistsError(
-            f"{out} holds files that are not an evogait report; pass `force` to write "
-            "the report there anyway"
-        )
-    out.mkdir(parents=True, exist_ok=True)
     stale = [out / f"{s}.{ext}" for s in FIGURE_STEMS for ext in ("png", "svg")]
     stale += [out / n for n in ("video.mp4", "index.html", "data.json")]
     stale += [p for pattern in _GAIT_COPIES for p in (out / "gaits").glob(pattern)]
+    clashes = [p.name for p in stale if p.exists()]
+    if clashes and not force and not is_report_folder(out):
+        raise OutputExistsError(
+            f"{out} holds {', '.join(clashes[:3])}{' ...' if len(clashes) > 3 else ''}, not "
+            "an evogait report; pass `force` to replace them"
+        )
+    out.mkdir(parents=True, exist_ok=True)
     for p in stale:
         p.unlink(missing_ok=True)

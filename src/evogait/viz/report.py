@@ -155,14 +155,15 @@ def build_report(
 
     Args:
       run_dir: run directory (finished, running or crashed).
-      out_dir: report folder (default ``run_dir/report``): new, empty or an earlier
-        report (replaced); never a run directory (``viz.page.prepare_dir``).
+      out_dir: report folder (default ``run_dir/report``, the report's own); another
+        folder may hold an earlier report (replaced) and files of other names (kept),
+        and is never a run directory (``viz.page.prepare_dir``).
       progress_fn: progress_fn(task, done, total) while it works.
       video: render the original | evolved MP4 (the slow part without a GPU).
       allow_pickle: also read a legacy pickle checkpoint (trusted run directories only).
       robustness_trials: random physics variants per gait of a 'Robustness' section
         (``viz.robustness``), 0..MAX_REPORT_TRIALS; 0: no such section.
-      force: write into a folder that holds other files too (report files replaced).
+      force: replace files of the report's names in a folder that is no earlier report.
 
     Returns:
       {'index': path of index.html, 'out_dir', 'table': rows with raw metrics,
@@ -175,7 +176,7 @@ def build_report(
     run = load_run(run_dir, allow_pickle=allow_pickle)
     ranges, own_ranges = run_ranges(run) if robustness_trials else (None, False)
     out = Path(out_dir) if out_dir is not None else run.run_dir / "report"
-    prepare_dir(out, force)
+    prepare_dir(out, force or out_dir is None)  # RUN_DIR/report is the report's own
     cfg = run.config
     entries, pairs = _run_entries(run)
     step(progress_fn, "simulate gaits", 0, len(entries))
