@@ -62,7 +62,8 @@ def test_replayed_state_asks_bit_identically_and_keeps_numpy_global_state():
 
 
 def test_a_tiny_cmaes_run_logs_each_generations_best(tmp_path):
-    run = create_run(cfg_with(), tmp_path / "a")
+    # CMA's own generations (the start gait kept beside them: tests/evolve/test_keep_start.py).
+    run = create_run(cfg_with(keep_start=False), tmp_path / "a")
     run_evolution(run)
     rows = rows_of(run)
     assert [r["num_evals"] for r in rows] == [8, 8, 8, 8]

@@ -267,7 +267,8 @@ def _problem():
 
 
 def test_a_tiny_nsga2_run_checkpoints_data_and_its_best_is_the_fittest(tmp_path):
-    run = create_run(cfg_with(), tmp_path / "a")
+    # NSGA-II's own survivors (the start gait kept beside them: tests/evolve/test_keep_start.py).
+    run = create_run(cfg_with(keep_start=False), tmp_path / "a")
     run_evolution(run)
     rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
     assert [r["num_evals"] for r in rows] == [6, 6, 6]  # the children only after gen 0
@@ -341,8 +342,9 @@ def test_a_robust_nsga2_run_scores_parents_and_children_on_the_same_variants(tmp
     run = create_run(cfg, tmp_path / "r")
     run_evolution(run)
     rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
-    # Generation 1 re-evaluates the 4 parents with the 4 children: 8 x 2 rollouts.
-    assert [(r["num_evals"], r["evaluations"]) for r in rows] == [(4, 8), (8, 16)]
+    # Generation 1 re-evaluates the 4 parents with the 4 children: 8 x 2 rollouts
+    # (generation 0: the 4 and the start gait, search.keep_start).
+    assert [(r["num_evals"], r["evaluations"]) for r in rows] == [(5, 10), (8, 16)]
     state = load_checkpoint(find_latest(run))
     survival = state["strategy_state"]["objectives"][:, 1]
     rates = np.array([m["fall_rate"] for m in state["metrics"]])
