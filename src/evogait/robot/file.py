@@ -170,18 +170,20 @@ def check_table(table: str, data: Any, robot: str = DEFAULT_ROBOT) -> dict[str, 
             if key in _WHY:
                 raise ValueError(f"{key}: not set by a robot file: {_WHY[key]}")
             why = " (not set by a robot file)" if key in _EXCLUDED[table] else ""
-            raise ValueError(f"{key}: unknown {table} field{why}")
+            raise ValueError(f"{_part(key)}: unknown {table} field{why}")
         try:
             value = adapter.validate_python(_tuples(raw))
         except ValidationError as exc:
             msg = exc.errors(include_url=False)[0]["msg"]
-            raise ValueError(f"{key}: {msg}, got {raw!r}") from None
+            raise ValueError(f"{key}: {msg}, got {short_repr(raw)}") from None
         bounds = BOUNDS[table].get(key, SCALE_BOUNDS if key.endswith("_scale") else None)
         for x in _numbers(value):
             if not math.isfinite(x):
-                raise ValueError(f"{key}: must be finite, got {raw!r}")
+                raise ValueError(f"{key}: must be finite, got {short_repr(raw)}")
             if bounds is not None and not bounds[0] <= x <= bounds[1]:
-                raise ValueError(f"{key}: must be {bounds[0]:g}..{bounds[1]:g}, got {raw!r}")
+                raise ValueError(
+                    f"{key}: must be {bounds[0]:g}..{bounds[1]:g}, got {short_repr(raw)}"
+                )
         out[str(key)] = value
     try:
         if table == "servo":  # on a robot: joint_slopes names its servo IDs
@@ -211,7 +213,9 @@ def _check_made_by(data: Any) -> Any:
                 for key in value:
                     if not isinstance(key, str) or len(key) > MAX_TEXT_CHARS:
                         raise ValueError(f"{name}: key {short_repr(key)} is not a short string")
-                items = [(f"{where}.{k}" if where else k, v) for k, v in value.items()]
+                items = [
+                    (f"{where}.{_part(k)}" if where else _part(k), v) for k, v in value.items()
+                ]
             else:
                 items = [(f"{name}[{i}]", v) for i, v in enumerate(value)]
             stack += [(w, v, depth + 1) for w, v in reversed(items)]  # in document order
@@ -343,9 +347,15 @@ class RobotFile(RobotModel):
         return replace(params, servo=replace(params.servo, moving_speed=moving_speed))
 
 
+def _part(key: Any) -> str:
+    """A key as a message names it: itself, or its start if it is long."""
+    text = str(key)
+    return text if len(text) <= 40 else short_repr(text)
+
+
 def _one_line(exc: ValidationError, source: str) -> str:
     err = exc.errors(include_url=False)[0]
-    loc = ".".join(str(p) for p in err["loc"])
+    loc = ".".join(_part(p) for p in err["loc"])
     msg = err["msg"].removeprefix("Value error, ")
     if err["type"] == "extra_forbidden":
         msg = "unknown key"

@@ -28,7 +28,7 @@ from evogait.robust.config import PARAMETERS, RandomiseConfig
 from evogait.robust.sampler import apply, draws, nominal
 from evogait.robust.stats import quantiles, wilson_interval
 from evogait.score import score_batch, simulate_and_score
-from evogait.sim.config import MAX_SIMULATED_S
+from evogait.sim.config import MAX_CYCLES, MAX_SIMULATED_S
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
 
@@ -63,9 +63,11 @@ def _outcome_of(m: dict[str, Any]) -> dict[str, Any]:
 
 
 def _check_cycles(gait: Gait, num_cycles: int) -> None:
-    """Refuse (one line) a cycle count below 1 or longer than MAX_SIMULATED_S."""
+    """Refuse (one line) a cycle count outside 1..MAX_CYCLES or longer than MAX_SIMULATED_S."""
     if isinstance(num_cycles, bool) or not isinstance(num_cycles, int) or num_cycles < 1:
         raise InputError(f"`num_cycles` must be a positive integer, got {short_repr(num_cycles)}")
+    if num_cycles > MAX_CYCLES:  # a run config's bound; also before a float overflows
+        raise InputError(f"`num_cycles` must be 1..{MAX_CYCLES}, got {short_repr(num_cycles)}")
     total_s = num_cycles * gait.period_s
     if total_s > MAX_SIMULATED_S:
         raise InputError(
