@@ -15,6 +15,7 @@ from evogait.evolve.checkpoint import latest_intact
 from evogait.evolve.config import ADDED_FIELDS, migrate_config
 from evogait.evolve.rundir import TIMING_KEYS, config_sha256, read_config
 from evogait.evolve.runner import run_evolution
+from same_numbers import assert_same_numbers
 
 DATA = Path(__file__).parent / "data"
 
@@ -38,10 +39,12 @@ def test_an_old_run_resumes_to_the_result_it_would_have_had(tmp_path):
     run = tmp_path / "run"
     shutil.copytree(DATA / "legacy_run", run)
     run_evolution(run, warn_fn=lambda line: (_ for _ in ()).throw(AssertionError(line)))
-    assert (run / "best.json").read_bytes() == (DATA / "legacy_best.json").read_bytes()
+    # Made on another CPU: the same results up to its last bits (tests/same_numbers.py).
+    best = json.loads((run / "best.json").read_text())
+    assert_same_numbers(best, json.loads((DATA / "legacy_best.json").read_text()))
 
     def rows(path):
         out = [json.loads(x) for x in path.read_text().splitlines() if x]
         return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in out]
 
-    assert rows(run / "metrics.jsonl") == rows(DATA / "legacy_metrics.jsonl")
+    assert_same_numbers(rows(run / "metrics.jsonl"), rows(DATA / "legacy_metrics.jsonl"))

@@ -1,7 +1,9 @@
 """Pinned results: redesigns must not change a number.
 
-The files in data/ are re-made and compared exactly (bytes for files, equality for JSON
-numbers; no tolerance: evaluation is deterministic):
+The files in data/ are re-made and compared: exports byte for byte; results (JSON) up to
+the last bits of another CPU (``tests/same_numbers.py``: a relative 1e-9, exact for every
+integer, string and flag; evaluation is deterministic on one machine, and numpy's
+reductions round by the CPU's SIMD extensions):
 
 - ``sim_058.json`` / ``sim_170.json``: ``simulate --json`` of the original gait at 0.58
   and 1.7 kg made by evogait at commit 34c1861, before issues 9-11. They now pin the
@@ -32,6 +34,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from same_numbers import assert_same_numbers
 
 from evogait.evolve.rundir import TIMING_KEYS
 from evogait.gait import original_gait
@@ -85,7 +88,7 @@ def test_the_formula_servo_reproduces_the_simulation_before_the_measured_servo(m
         (scored,) = simulate_and_score(sim, [original_gait()], Scenario(robot=params))
     pin = json.loads((DATA / pinned).read_text())
     made = {k: v for k, v in scored.metrics.items() if k not in ("fitness", "sim_steps")}
-    assert made == {k: v for k, v in pin.items() if k not in ("gait", "period_s")}
+    assert_same_numbers(made, {k: v for k, v in pin.items() if k not in ("gait", "period_s")})
 
 
 @pytest.mark.parametrize(
@@ -93,7 +96,7 @@ def test_the_formula_servo_reproduces_the_simulation_before_the_measured_servo(m
 )
 def test_simulate_json_of_the_original(tmp_path, mass, pinned):
     r = evogait("simulate", "--mass", mass, "--json", cwd=tmp_path)
-    assert json.loads(r.stdout) == json.loads((DATA / pinned).read_text())
+    assert_same_numbers(json.loads(r.stdout), json.loads((DATA / pinned).read_text()))
 
 
 def test_mtn_export_of_the_original(tmp_path):
@@ -113,9 +116,9 @@ def test_curriculum_hand_over(tmp_path):
     evogait("evolve", str(DATA / "curriculum.json"), "--out", "run", cwd=tmp_path)
     run = tmp_path / "run"
     for k in (1, 2):
-        made = (run / f"best_stage{k}.json").read_bytes()
-        assert made == (DATA / f"curriculum_best_stage{k}.json").read_bytes(), k
-    assert rows(run) == json.loads((DATA / "curriculum_rows.json").read_text())
+        made = json.loads((run / f"best_stage{k}.json").read_text())
+        assert_same_numbers(made, json.loads((DATA / f"curriculum_best_stage{k}.json").read_text()))
+    assert_same_numbers(rows(run), json.loads((DATA / "curriculum_rows.json").read_text()))
 
 
 QUICK_PIN_GENERATIONS = 2
@@ -132,15 +135,16 @@ def test_quick_default(tmp_path):
     made = json.loads((run / "config.json").read_text())
     short = with_overrides(QUICK, {"generations": QUICK_PIN_GENERATIONS})
     assert made == short.model_dump(mode="json")
-    assert (run / "best.json").read_bytes() == (DATA / "quick_best.json").read_bytes()
+    best = json.loads((run / "best.json").read_text())
+    assert_same_numbers(best, json.loads((DATA / "quick_best.json").read_text()))
     pinned = json.loads((DATA / "quick_rows.json").read_text())
-    assert rows(run) == pinned
+    assert_same_numbers(rows(run), pinned)
     # The original gait's score, which no member of these generations reaches.
     assert pinned[0]["start_fitness"] == 0.5859111376159034
     assert [r["best_fitness"] for r in pinned] == [0.5859111376159034] * 2
     assert [r["best_is_start"] for r in pinned] == [True, True]
     # The GA's last generation itself, bit for bit (best.json is the start gait).
-    assert final_state(run) == json.loads((DATA / "quick_state.json").read_text())
+    assert_same_numbers(final_state(run), json.loads((DATA / "quick_state.json").read_text()))
 
 
 def test_the_quick_default_is_what_the_readme_says():
