@@ -34,7 +34,6 @@ import sys
 from pathlib import Path
 
 import pytest
-from same_numbers import assert_same_numbers
 
 from evogait.evolve.rundir import TIMING_KEYS
 from evogait.gait import original_gait
@@ -42,6 +41,7 @@ from evogait.robot.params import FORMULA_SERVO, RobotParams
 from evogait.score import simulate_and_score
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
+from same_numbers import assert_same_numbers
 
 DATA = Path(__file__).parent / "data"
 
