@@ -151,7 +151,7 @@ def parse_ranges(data: Any, source: str) -> RandomiseConfig:
         return RandomiseConfig.model_validate(data)
     except ValidationError as exc:
         err = exc.errors(include_url=False)[0]
-        loc = ".".join(str(p) for p in err["loc"][:1])
+        loc = ".".join(str(p) if len(str(p)) <= 40 else short_repr(str(p)) for p in err["loc"][:1])
         msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
         msg = msg.removeprefix("Value error, ")
         pair = loc != "compliance_slope" and (len(err["loc"]) > 1 or err["type"] == "too_long")
