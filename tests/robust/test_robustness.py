@@ -68,7 +68,7 @@ def test_results_do_not_depend_on_threads_and_the_sweep_is_one_at_a_time():
         ({"trials": 0}, "`trials` must be 1..10000"),
         ({"seed": -1}, "`seed` must be a non-negative integer"),
         ({"num_cycles": 0}, "`num_cycles` must be a positive integer"),
-        ({"num_cycles": 10_000}, "s of simulation; at most"),
+        ({"num_cycles": 400}, "`num_cycles` 400 of 11.782 s is 4712.8 s of simulation; at most"),
         ({"sensitivity_steps": 51}, "`sensitivity_steps` must be 0..50"),
     ],
 )
