@@ -186,3 +186,21 @@ def test_a_recording_asking_for_hours_is_refused_at_once(tmp_path, capsys, last_
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0] and str(path) in err[0], err
     assert not out.exists()
+
+
+def test_too_many_recordings_to_name_are_refused_before_the_fit(
+    short_recordings, tmp_path, capsys
+):
+    # The robot file names every recording; one that cannot hold them all used to fail
+    # only when it was written, after the whole fit.
+    folder = tmp_path
+    for _ in range(9):
+        folder = folder / ("d" * 200)
+    folder.mkdir(parents=True)
+    rec_path = str(save_recording(short_recordings["nominal"], folder / "rec.json"))
+    start = time.process_time()
+    argv = _argv(tmp_path, rec_path, tmp_path / "robot.toml")
+    assert main([argv[0], *[rec_path] * 599, *argv[1:]]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "600 recordings are too many to name" in err[0], err
+    assert time.process_time() - start < 30 and not (tmp_path / "robot.toml").exists()

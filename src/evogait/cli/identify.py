@@ -66,7 +66,14 @@ def identify(
     from evogait.identify.robotfile import robot_file_of
     from evogait.identify.space import parse_params
     from evogait.outputs import check_output
-    from evogait.robot.file import save_robot_file
+    from evogait.robot.file import (
+        MAX_ROBOT_FILE_BYTES,
+        MAX_TEXT_CHARS,
+        RobotFileError,
+        dumps_robot_file,
+        parse_robot_file,
+        save_robot_file,
+    )
 
     check_output(out, force=force, inputs=recordings)  # before any work
     names = parse_params(params)
@@ -78,17 +85,32 @@ def identify(
             segments(rec)  # a recording replay refuses, named before any fit
         except RecordingError as exc:
             raise RecordingError(f"{path}: {exc}") from None
+    masses = sorted({r.mass_kg for r in recs if r.mass_kg is not None})
+    flags = f"--params {','.join(names)} --seed {seed} --restarts {restarts}"
+    flags += f" --max-evals {max_evals}"
+    command = f"evogait identify {' '.join(recordings)} {flags}"
+    if len(command) > MAX_TEXT_CHARS:  # the files are listed under 'recordings' anyway
+        command = f"evogait identify <the {len(recordings)} recordings> {flags}"
+    made_by = {
+        "command": command,
+        "recordings": list(recordings),
+        **({"recorded_mass_kg": masses} if masses else {}),
+    }
+    # The provenance must fit a robot file before minutes of fitting, not after them.
+    room = MAX_ROBOT_FILE_BYTES - 64 * 1024  # the fitted values and their spread
+    try:
+        size = len(dumps_robot_file(parse_robot_file({"robot": recs[0].robot, "made_by": made_by})))
+    except RobotFileError:
+        size = MAX_ROBOT_FILE_BYTES + 1
+    if size > room:
+        raise InputError(
+            f"{len(recordings)} recordings are too many to name in one robot file; "
+            "fit fewer at a time"
+        )
     fit = run_identify(
         recs, names, seed=seed, restarts=restarts, max_evals=max_evals, progress_fn=stderr_progress
     )
     click.echo(fit_table(fit))
-    masses = sorted({r.mass_kg for r in recs if r.mass_kg is not None})
-    made_by = {
-        "command": f"evogait identify {' '.join(recordings)} --params {','.join(names)} "
-        f"--seed {seed} --restarts {restarts} --max-evals {max_evals}",
-        "recordings": list(recordings),
-        **({"recorded_mass_kg": masses} if masses else {}),
-    }
     click.echo(f"wrote {save_robot_file(robot_file_of(fit, made_by), out)}")
 
 
