@@ -7,9 +7,7 @@ traceback, a hang or a partial output file.
 
 from __future__ import annotations
 
-import copy
 import json
-import math
 import tempfile
 import time
 from pathlib import Path
@@ -17,21 +15,24 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import event, given
 from hypothesis import strategies as st
 
 from evogait.cli import main
 from evogait.evolve.config import ConfigError, RunConfig, load_config
 from evogait.gait import GAITS, Gait, GaitFileError, gait_to_dict, load_gait, servo_range_problem
 from evogait.gait.base import MAX_HARMONICS
-
-FUZZ = settings(
-    derandomize=True,
-    max_examples=400,
-    deadline=3000,  # ms per example: a hang fails the test
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-    database=None,
+from fuzzing import (
+    GENERIC_SCALARS,
+    assert_one_line,
+    fuzz_settings,
+    hostile_values,
+    json_text,
+    mutations,
+    toml_number,
 )
+
+FUZZ = fuzz_settings(400)
 # Placeholders replaced in the JSON text (cheap to draw, copy and mutate).
 BIG_TEXT = {
     "__DEEP__": "[" * 100_000 + "]" * 100_000,  # nested 100,000 deep
@@ -87,82 +88,28 @@ SPECIAL = [
     float("inf"), -float("inf"), [[1e308] * 10], list(range(1, 19)), [9, 9],
 ]  # fmt: skip
 GENERIC = [
-    st.floats(allow_nan=True, allow_infinity=True),
-    st.integers(),
-    st.text(max_size=5),
+    *GENERIC_SCALARS,
     st.lists(st.integers(-2, 20), max_size=20),
 ]
 
 
-@st.composite
-def hostile(draw: st.DrawFn) -> Any:
-    """A bad value: mostly the listed edge cases (copied, so mutations stay local)."""
-    kind = draw(st.integers(0, 2 * len(SPECIAL) + len(GENERIC) - 1))
-    if kind < 2 * len(SPECIAL):
-        return copy.deepcopy(SPECIAL[kind // 2])
-    return draw(GENERIC[kind - 2 * len(SPECIAL)])
+EXTRA_KEYS = ["extra", "9", "speed", ""]
+HOSTILE = hostile_values(SPECIAL, GENERIC)
 
 
-HOSTILE = hostile()
-
-
-def _paths(obj: Any, prefix: tuple = ()) -> list[tuple]:
-    """Every key path into a JSON tree, the root included."""
-    out = [prefix]
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            out += _paths(v, (*prefix, k))
-    elif isinstance(obj, list):
-        for i, v in enumerate(obj):
-            out += _paths(v, (*prefix, i))
-    return out
-
-
-@st.composite
-def mutated(draw: st.DrawFn, documents: st.SearchStrategy) -> Any:
-    """A document with 1-3 mutations: a value replaced, a key deleted or added."""
-    document = draw(documents)
-    for _ in range(draw(st.integers(1, 3))):
-        path = draw(st.sampled_from(_paths(document)))
-        action = draw(st.sampled_from(["replace", "replace", "delete", "add"]))
-        if not path:
-            if action == "replace":
-                document = draw(HOSTILE)
-            continue
-        parent = document
-        try:
-            for key in path[:-1]:
-                parent = parent[key]
-        except (KeyError, IndexError, TypeError):
-            continue
-        if not isinstance(parent, dict | list):
-            continue
-        if action == "replace":
-            parent[path[-1]] = draw(HOSTILE)
-        elif action == "delete":
-            del parent[path[-1]]
-        elif isinstance(parent, dict):
-            parent[draw(st.sampled_from(["extra", "9", "speed", ""]))] = draw(HOSTILE)
-        else:
-            parent.append(draw(HOSTILE))
-    return document
+def mutated(documents: st.SearchStrategy) -> st.SearchStrategy:
+    """Documents with 1-3 mutations: a value replaced by a hostile one, a key deleted or added."""
+    return mutations(documents, HOSTILE, EXTRA_KEYS)
 
 
 def _text(document: Any) -> str:
-    text = json.dumps(document)  # NaN / Infinity written as JSON extensions
-    for key, big in BIG_TEXT.items():
-        text = text.replace(json.dumps(key), big)
-    return text
+    return json_text(document, BIG_TEXT)  # NaN / Infinity written as JSON extensions
 
 
 def _check_loaded_gait(gait: Gait) -> None:
     assert servo_range_problem(gait) is None
     targets = gait.joint_targets(np.linspace(0.0, 2 * gait.period_s, 50))
     assert targets.shape == (50, 18) and np.all(np.isfinite(targets))
-
-
-def _assert_one_line(message: str) -> None:
-    assert message and "\n" not in message and "Traceback" not in message
 
 
 @FUZZ
@@ -176,8 +123,7 @@ def test_fuzzed_gait_files_load_or_give_one_line(document: Any) -> None:
             gait = load_gait(str(path))
         except GaitFileError as exc:
             event("refused")
-            _assert_one_line(str(exc))
-            assert str(exc).startswith(str(path))
+            assert_one_line(str(exc), start=str(path))
         else:
             event("loaded")
             _check_loaded_gait(gait)
@@ -216,12 +162,8 @@ def valid_configs(draw: st.DrawFn) -> dict[str, Any]:
 
 
 def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return "nan" if math.isnan(value) else "inf" if value == math.inf else (
-            "-inf" if value == -math.inf else repr(value)
-        )  # fmt: skip
+    if isinstance(value, bool | float):
+        return toml_number(value)
     if isinstance(value, int):
         return str(value) if abs(value) < 10**4000 else "9" * 5000
     if isinstance(value, str):
@@ -260,8 +202,7 @@ def test_fuzzed_configs_load_or_give_one_line(document: Any, kind: str) -> None:
             cfg = load_config(path)
         except ConfigError as exc:
             event("refused")
-            _assert_one_line(str(exc))
-            assert str(exc).startswith(str(path))
+            assert_one_line(str(exc), start=str(path))
         else:
             event("loaded")
             _check_loaded_config(cfg)
@@ -305,11 +246,7 @@ def _warm_imports() -> None:
     import evogait.sim.rollout  # noqa: F401
 
 
-@settings(
-    FUZZ,
-    max_examples=25,
-    suppress_health_check=[*FUZZ.suppress_health_check, HealthCheck.function_scoped_fixture],
-)
+@fuzz_settings(25, fixtures=True)
 @given(document=st.one_of(valid_gait_documents(), mutated(valid_gait_documents())))
 def test_fuzzed_gait_files_through_simulate(capsys, document: Any) -> None:
     with tempfile.TemporaryDirectory() as tmp:
@@ -333,11 +270,7 @@ def test_fuzzed_gait_files_through_simulate(capsys, document: Any) -> None:
             assert result["period_s"] == gait.period_s and np.isfinite(result["distance_m"])
 
 
-@settings(
-    FUZZ,
-    max_examples=25,
-    suppress_health_check=[*FUZZ.suppress_health_check, HealthCheck.function_scoped_fixture],
-)
+@fuzz_settings(25, fixtures=True)
 @given(document=mutated(valid_configs()), kind=st.sampled_from(["toml", "json"]))
 def test_fuzzed_configs_through_evolve_write_nothing(capsys, document: Any, kind: str) -> None:
     with tempfile.TemporaryDirectory() as tmp:

@@ -8,7 +8,6 @@ nothing. Never a traceback, a hang or a partial output file.
 
 from __future__ import annotations
 
-import copy
 import json
 import tempfile
 import time
@@ -16,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import event, given
 from hypothesis import strategies as st
 
 from evogait.cli import main
@@ -31,6 +30,14 @@ from evogait.hardware.recording import (
     recording_to_dict,
 )
 from evogait.identify.replay import segments
+from fuzzing import (
+    GENERIC_SCALARS,
+    assert_one_line,
+    fuzz_settings,
+    hostile_values,
+    json_text,
+    mutations,
+)
 
 # The bounds of a loaded recording (evogait.hardware.recording), stated here as numbers.
 MAX_TIME_S = 86_400.0  # s from the first goal: a day
@@ -39,13 +46,7 @@ SIGNED_MAX = 1023  # present speed and load: 10-bit magnitude, a direction bit
 VOLTAGE_MAX_V = 25.5  # one byte of tenths of a volt
 MASS_RANGE_KG = (0.1, 10.0)
 
-FUZZ = settings(
-    derandomize=True,
-    max_examples=200,
-    deadline=3000,  # ms per example: a hang fails the test
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-    database=None,
-)
+FUZZ = fuzz_settings(200)
 # Placeholders replaced in the JSON text (cheap to draw, copy and mutate).
 BIG_TEXT = {
     "__DEEP__": "[" * 100_000 + "]" * 100_000,  # nested 100,000 deep
@@ -60,12 +61,11 @@ SPECIAL = [
     {"format": FORMAT}, *BIG_TEXT,
 ]  # fmt: skip
 GENERIC = [
-    st.floats(allow_nan=True, allow_infinity=True),
-    st.integers(),
-    st.text(max_size=5),
+    *GENERIC_SCALARS,
     st.lists(st.integers(-2, 1030), max_size=8),
     st.lists(st.lists(st.floats(-1, 2000), max_size=3), max_size=4),
 ]
+EXTRA_KEYS = ["extra", "speed", "mass_kg", ""]
 JSON = st.recursive(
     st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=4),
     lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner),
@@ -114,28 +114,7 @@ def valid_recordings(draw: st.DrawFn) -> dict[str, Any]:
     return json.loads(json.dumps(doc))
 
 
-@st.composite
-def hostile(draw: st.DrawFn) -> Any:
-    """A bad value: mostly the listed edge cases (copied, so mutations stay local)."""
-    kind = draw(st.integers(0, 2 * len(SPECIAL) + len(GENERIC) - 1))
-    if kind < 2 * len(SPECIAL):
-        return copy.deepcopy(SPECIAL[kind // 2])
-    return draw(GENERIC[kind - 2 * len(SPECIAL)])
-
-
-HOSTILE = hostile()
-
-
-def _paths(obj: Any, prefix: tuple = ()) -> list[tuple]:
-    """Every key path into a JSON tree, the root included."""
-    out = [prefix]
-    if isinstance(obj, dict):
-        for key, value in obj.items():
-            out += _paths(value, (*prefix, key))
-    elif isinstance(obj, list):
-        for i, value in enumerate(obj):
-            out += _paths(value, (*prefix, i))
-    return out
+HOSTILE = hostile_values(SPECIAL, GENERIC)
 
 
 def _is_number_at(document: Any, path: tuple) -> bool:
@@ -145,37 +124,12 @@ def _is_number_at(document: Any, path: tuple) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-@st.composite
-def mutated(draw: st.DrawFn, documents: st.SearchStrategy) -> Any:
-    """A document with 1-3 mutations: a value replaced, a key deleted or added."""
-    document = draw(documents)
-    for _ in range(draw(st.integers(1, 3))):
-        paths = _paths(document)
-        numbers = [p for p in paths if _is_number_at(document, p)]
-        # Half the time a number: most of a recording is numbers in arrays.
-        path = draw(st.sampled_from(numbers if numbers and draw(st.booleans()) else paths))
-        action = draw(st.sampled_from(["replace", "replace", "replace", "delete", "add"]))
-        if not path:
-            if action == "replace":
-                document = draw(HOSTILE)
-            continue
-        parent = document
-        try:
-            for key in path[:-1]:
-                parent = parent[key]
-        except (KeyError, IndexError, TypeError):
-            continue
-        if not isinstance(parent, dict | list):
-            continue
-        if action == "replace":
-            parent[path[-1]] = draw(HOSTILE)
-        elif action == "delete":
-            del parent[path[-1]]
-        elif isinstance(parent, dict):
-            parent[draw(st.sampled_from(["extra", "speed", "mass_kg", ""]))] = draw(HOSTILE)
-        else:
-            parent.append(draw(HOSTILE))
-    return document
+def mutated(documents: st.SearchStrategy) -> st.SearchStrategy:
+    """Documents with 1-3 mutations: a value replaced by a hostile one, a key deleted or added.
+
+    Half the time the path is a number's: most of a recording is numbers in arrays.
+    """
+    return mutations(documents, HOSTILE, EXTRA_KEYS, replace_weight=3, favoured=_is_number_at)
 
 
 @st.composite
@@ -191,10 +145,7 @@ DOCUMENTS = st.one_of(mutated(valid_recordings()), mutated(valid_recordings()), 
 
 
 def _text(document: Any) -> str:
-    text = json.dumps(document)  # NaN / Infinity written as JSON extensions
-    for key, big in BIG_TEXT.items():
-        text = text.replace(json.dumps(key), big)
-    return text
+    return json_text(document, BIG_TEXT)  # NaN / Infinity written as JSON extensions
 
 
 # ---------------------------------------------------------------- checks
@@ -221,19 +172,13 @@ def _check_loaded(rec: Recording) -> None:
     json.dumps(recording_to_dict(rec), allow_nan=False)  # save_recording can write it back
 
 
-def _assert_one_line(message: str) -> None:
-    assert message and "\n" not in message and "Traceback" not in message
-    assert len(message) < 600, message  # no value echoed whole
-
-
 def _load(path: Path) -> Recording | None:
     """The recording, or None after checking its refusal is one line naming the file."""
     try:
         rec = load_recording(path)
     except RecordingError as exc:
         assert isinstance(exc, InputError)
-        _assert_one_line(str(exc))
-        assert str(exc).startswith(str(path))
+        assert_one_line(str(exc), start=str(path), shorter_than=600)
         return None
     _check_loaded(rec)
     return rec
@@ -254,7 +199,7 @@ def test_fuzzed_recordings_load_or_give_one_line(document: Any) -> None:
                 segs = segments(rec)
             except RecordingError as exc:
                 event("loaded, replay refused")
-                _assert_one_line(str(exc))
+                assert_one_line(str(exc), shorter_than=600)
             else:
                 event("loaded")
                 assert segs and all(np.isfinite(s.sample_t_s).all() for s in segs)
@@ -272,11 +217,7 @@ def test_valid_recordings_load(document: dict) -> None:
         assert recording_to_dict(rec)["goal_ticks"] == document["goal_ticks"]
 
 
-@settings(
-    FUZZ,
-    max_examples=25,
-    suppress_health_check=[*FUZZ.suppress_health_check, HealthCheck.function_scoped_fixture],
-)
+@fuzz_settings(25, fixtures=True)
 @given(document=DOCUMENTS)
 def test_fuzzed_recordings_through_identify(capsys, document: Any) -> None:
     with tempfile.TemporaryDirectory() as tmp:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 from evogait.cli import main
@@ -33,14 +33,16 @@ from evogait.robot.file import (
     load_robot_file,
 )
 from evogait.robot.params import STIFFNESS_BY_SLOPE_NM_PER_RAD
-
-FUZZ = settings(
-    derandomize=True,
-    max_examples=150,
-    deadline=3000,  # ms per example: a hang fails the test
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-    database=None,
+from fuzzing import (
+    GENERIC_SCALARS,
+    assert_one_line,
+    fuzz_settings,
+    hostile_values,
+    mutations,
+    toml_number,
 )
+
+FUZZ = fuzz_settings(150)
 SLOPES = sorted(STIFFNESS_BY_SLOPE_NM_PER_RAD)
 # Placeholders replaced in the TOML text (cheap to draw, copy and mutate).
 BIG_TEXT = {
@@ -113,9 +115,7 @@ SPECIAL = [
     [1.5, 32], [[True, 32]], {"a": {"b": math.nan}}, [[1] * 3] * 3,
 ]  # fmt: skip
 GENERIC = [
-    st.floats(allow_nan=True, allow_infinity=True),
-    st.integers(),
-    st.text(max_size=5),
+    *GENERIC_SCALARS,
     st.lists(st.integers(-2, 300), max_size=6),
 ]
 EXTRA_KEYS = [
@@ -124,47 +124,14 @@ EXTRA_KEYS = [
 ]  # fmt: skip
 
 
-@st.composite
-def hostile(draw: st.DrawFn) -> Any:
-    """A bad value: mostly the listed edge cases (copied, so mutations stay local)."""
-    kind = draw(st.integers(0, 2 * len(SPECIAL) + len(GENERIC) - 1))
-    if kind < 2 * len(SPECIAL):
-        return copy.deepcopy(SPECIAL[kind // 2])
-    return draw(GENERIC[kind - 2 * len(SPECIAL)])
-
-
-def _paths(obj: Any, prefix: tuple = ()) -> list[tuple]:
-    """Every key path into a document, the root included."""
-    out = [prefix]
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            out += _paths(v, (*prefix, k))
-    elif isinstance(obj, list):
-        for i, v in enumerate(obj):
-            out += _paths(v, (*prefix, i))
-    return out
+HOSTILE = hostile_values(SPECIAL, GENERIC)
 
 
 @st.composite
 def mutated(draw: st.DrawFn, documents: st.SearchStrategy) -> Any:
-    """A document with 1-3 mutations: a value replaced, a key deleted or added."""
-    document = draw(documents)
-    for _ in range(draw(st.integers(1, 3))):
-        path = draw(st.sampled_from(_paths(document)))
-        action = draw(st.sampled_from(["replace", "replace", "delete", "add"]))
-        if not path:
-            continue
-        parent = document
-        for key in path[:-1]:
-            parent = parent[key]
-        if action == "replace":
-            parent[path[-1]] = draw(hostile())
-        elif action == "delete":
-            del parent[path[-1]]
-        elif isinstance(parent, dict):
-            parent[draw(st.sampled_from(EXTRA_KEYS))] = draw(hostile())
-        else:
-            parent.append(draw(hostile()))
+    """A document with 1-3 mutations (a value replaced, a key deleted or added; never the
+    whole document), and one time in six provenance nested at or past the bound."""
+    document = draw(mutations(documents, HOSTILE, EXTRA_KEYS, replace_root_one_in=None))
     if draw(st.integers(0, 5)) == 0:  # provenance nested past the bound
         depth = draw(st.sampled_from([MAX_MADE_BY_DEPTH, MAX_MADE_BY_DEPTH + 1, 3000]))
         document.setdefault("made_by", {})
@@ -188,14 +155,8 @@ def _key(key: Any) -> str:
 
 
 def _value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        return ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
-    if isinstance(value, int):
-        return str(value)
+    if isinstance(value, bool | int | float):
+        return toml_number(value)
     if isinstance(value, str):
         return BIG_TEXT.get(value, _string(value))
     if isinstance(value, dt.datetime):
@@ -262,8 +223,7 @@ def _load(text: str) -> tuple[RobotFile | None, str | None]:
         except RobotFileError as exc:
             message = str(exc)
             assert isinstance(exc, InputError)
-            assert message.startswith(str(path)) and "\n" not in message, message
-            assert len(message) < 600, message
+            assert_one_line(message, start=str(path), shorter_than=600)
             return None, message
         finally:
             assert time.monotonic() - start < 2.0

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import event, given
 from hypothesis import strategies as st
 
 from evogait.cli import main
@@ -29,14 +29,16 @@ from evogait.robust.config import (
     RangesError,
     load_ranges,
 )
-
-FUZZ = settings(
-    derandomize=True,
-    max_examples=200,
-    deadline=3000,  # ms per example: a hang fails the test
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-    database=None,
+from fuzzing import (
+    GENERIC_SCALARS,
+    assert_one_line,
+    fuzz_settings,
+    hostile_values,
+    mutations,
+    toml_number,
 )
+
+FUZZ = fuzz_settings(200)
 # Placeholders replaced in the file's text (cheap to draw, copy and mutate).
 BIG_TEXT = {
     "__DEEP__": "[" * 5000 + "]" * 5000,  # nested 5,000 deep (TOML and JSON)
@@ -66,57 +68,19 @@ SPECIAL = [
     [1, 2, 3], [32, 32], [33], [32.0], [[1, 1], [1, 1]], {"lo": 0, "hi": 1},
 ]  # fmt: skip
 GENERIC = [
-    st.floats(allow_nan=True, allow_infinity=True),
-    st.integers(),
-    st.text(max_size=5),
+    *GENERIC_SCALARS,
     st.lists(st.floats(-10, 200), max_size=4),
 ]
 EXTRA_KEYS = ["randomise", "mass", "tilt_deg", "", "9", "x" * 100, *PARAMETERS[:3]]
 
 
-@st.composite
-def hostile(draw: st.DrawFn) -> Any:
-    """A bad value: mostly the listed edge cases (copied, so mutations stay local)."""
-    kind = draw(st.integers(0, 2 * len(SPECIAL) + len(GENERIC) - 1))
-    if kind < 2 * len(SPECIAL):
-        return copy.deepcopy(SPECIAL[kind // 2])
-    return draw(GENERIC[kind - 2 * len(SPECIAL)])
+HOSTILE = hostile_values(SPECIAL, GENERIC)
 
 
-def _paths(obj: Any, prefix: tuple = ()) -> list[tuple]:
-    out = [prefix]
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            out += _paths(v, (*prefix, k))
-    elif isinstance(obj, list):
-        for i, v in enumerate(obj):
-            out += _paths(v, (*prefix, i))
-    return out
-
-
-@st.composite
-def mutated(draw: st.DrawFn) -> Any:
-    """A valid table with 1-3 mutations: a value replaced, a key deleted or added."""
-    document = draw(valid_ranges())
-    for _ in range(draw(st.integers(1, 3))):
-        path = draw(st.sampled_from(_paths(document)))
-        action = draw(st.sampled_from(["replace", "replace", "delete", "add"]))
-        if not path:
-            if action == "replace" and draw(st.integers(0, 9)) == 0:
-                document = draw(hostile())
-            continue
-        parent = document
-        for key in path[:-1]:
-            parent = parent[key]
-        if action == "replace":
-            parent[path[-1]] = draw(hostile())
-        elif action == "delete":
-            del parent[path[-1]]
-        elif isinstance(parent, dict):
-            parent[draw(st.sampled_from(EXTRA_KEYS))] = draw(hostile())
-        else:
-            parent.append(draw(hostile()))
-    return document
+def mutated() -> st.SearchStrategy:
+    """Valid tables with 1-3 mutations: a value replaced, a key deleted or added (the whole
+    document replaced one time in ten that the root is drawn for a replacement)."""
+    return mutations(valid_ranges(), HOSTILE, EXTRA_KEYS, replace_root_one_in=10)
 
 
 def _value(value: Any, kind: str) -> str:
@@ -129,14 +93,8 @@ def _value(value: Any, kind: str) -> str:
             items = (f"{json.dumps(str(k))}: {_value(v, kind)}" for k, v in value.items())
             return "{" + ", ".join(items) + "}"
         return json.dumps(value)  # NaN / Infinity as JSON's extensions
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        return ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
-    if isinstance(value, int):
-        return str(value)
+    if isinstance(value, bool | int | float):
+        return toml_number(value)
     if isinstance(value, str):
         return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(value, list):
@@ -184,10 +142,8 @@ def _load(text: str, kind: str) -> RandomiseConfig | None:
         try:
             return load_ranges(path)
         except RangesError as exc:
-            message = str(exc)
             assert isinstance(exc, InputError)
-            assert message.startswith(str(path)) and "\n" not in message, message
-            assert len(message) < 400, message
+            assert_one_line(str(exc), start=str(path), shorter_than=400)
             return None
         finally:
             assert time.monotonic() - start < 2.0
