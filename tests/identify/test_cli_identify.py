@@ -188,9 +188,7 @@ def test_a_recording_asking_for_hours_is_refused_at_once(tmp_path, capsys, last_
     assert not out.exists()
 
 
-def test_too_many_recordings_to_name_are_refused_before_the_fit(
-    short_recordings, tmp_path, capsys
-):
+def test_too_many_recordings_to_name_are_refused_before_the_fit(short_recordings, tmp_path, capsys):
     # The robot file names every recording; one that cannot hold them all used to fail
     # only when it was written, after the whole fit.
     folder = tmp_path
