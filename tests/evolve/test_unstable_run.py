@@ -57,6 +57,9 @@ def test_its_report_shows_the_empty_trajectories_as_such(unstable):
     page = (root / "rep" / "index.html").read_text()
     assert "no candidate was stable" in page
     assert page.count("trajectory is empty") == 2  # the original and the stage best
+    # The headline says so too, not "walks 0.000 m (ABS -0.000 m) without falling".
+    assert page.count("nowhere: its simulation is unstable") == 2
+    assert "without falling" not in page
     data = json.loads((root / "rep" / "data.json").read_text())
     assert [r["metrics"]["unstable"] for r in data["table"]] == [True, True]
     assert (root / "rep" / "distance.png").is_file() and (root / "rep" / "path.svg").is_file()

@@ -389,6 +389,8 @@ def headline(original: GaitResult, evolved: GaitResult) -> str:
 
     def how(r: GaitResult) -> str:
         m = r.metrics
+        if m.get("unstable"):  # no physics to speak of: no distance, no fall
+            return "nowhere: its simulation is unstable (see the note above)"
         fell = f", then falls at {m['time_to_fall_s']:.1f} s" if m["fell"] else " without falling"
         return f"{m['distance_m']:.3f} m (ABS {m['abs_m']:.3f} m){fell}"
 
