@@ -79,6 +79,8 @@ def check_output(
             raise OutputError(f"{path} is an input of this command; write to another file")
     target = path if not folder else path / "x"
     run = run_dir_of(target)
+    if run is not None and run == path.resolve():
+        raise OutputError(f"{path} is a run directory, whose files are the run's; write beside it")
     if run is not None:
         raise OutputError(
             f"{path} lies among the files of run directory {run}; write beside it instead"
