@@ -41,7 +41,7 @@ class Number(click.ParamType):
     def convert(self, value, param, ctx):  # noqa: ANN001, ANN201 - click's signature
         if isinstance(value, bool):
             self.fail(f"{value!r} is not a number", param, ctx)
-        if isinstance(value, self.kind) and not isinstance(value, bool):
+        if isinstance(value, self.kind):
             number = value
         else:
             text = str(value).strip()
