@@ -25,6 +25,7 @@ from evogait.hardware.bus import (
     BAUD_RATES,
     EXCHANGE_SLACK_MS,
     LATENCY_RANGE_MS,
+    MAX_STALL_CREDIT_MS,
     MAX_STATUS_BYTES,
     Bus,
     packet_timeout_ms,
@@ -106,6 +107,36 @@ def test_the_sdk_port_uses_the_checked_latency_and_bounds_any_timeout(tmp_path):
                     port.setPacketTimeoutMillis(msec)
                     assert port.packet_timeout == bound, msec
                 assert bus.read_word(13, 36)[0] == 512  # still talks
+
+
+def test_a_stall_of_this_process_mid_exchange_does_not_lose_the_answer(tmp_path):
+    """The player is descheduled right after a request (a loaded machine): the servo's
+    answer waits in the port, and the exchange bound, which measures the bus' time, must
+    not call the servo silent. A stall longer than the bound's credit still ends it."""
+    with AX12Bus(tmp_path) as emu, Bus(str(emu.path), latency_ms=16) as bus:
+        port = bus._port
+        exchange_ms = 2 * packet_timeout_ms(1_000_000, 16, 8) + EXCHANGE_SLACK_MS
+        read_port = port.readPort
+        stalls: list[float] = []
+
+        def stalled(length: int):
+            if stalls and stalls[-1] > 0:
+                time.sleep(stalls[-1])  # the first read after the request comes late
+                stalls.append(0.0)
+            return read_port(length)
+
+        port.readPort = stalled
+        stalls.append(3 * exchange_ms / 1000)
+        assert bus.read(13, 36, 2, retries=0)[0] == [0, 2]  # 512, no retry needed
+        assert port.stall_credit_ms >= 3 * exchange_ms
+        # a stall beyond the credit: the exchange bound still ends the wait
+        stalls.append((MAX_STALL_CREDIT_MS + 2 * exchange_ms) / 1000)
+        start = time.monotonic()
+        with pytest.raises(ServoError, match="servo 13 .r_knee. does not answer"):
+            bus.read(13, 36, 2, retries=0)
+        assert time.monotonic() - start < (MAX_STALL_CREDIT_MS + 3 * exchange_ms) / 1000 + 2
+        port.readPort = read_port
+        assert bus.read_word(13, 36)[0] == 512  # the late answer skipped, still talks
 
 
 def _run_with_limit(fn, limit_s: float):

@@ -22,7 +22,8 @@ messages); playback takes the plan's robot, which must be the bus'. Safety rules
   made (a NaN latency would make every status-packet timeout NaN, i.e. never), a status
   packet is awaited at most ``packet_timeout_ms`` (under 1 s), a whole exchange at most
   twice that plus ``EXCHANGE_SLACK_MS`` (the SDK's own loops skip garbage and packets of
-  other IDs without looking at the clock), a write to the port at most ``WRITE_TIMEOUT_S``,
+  other IDs without looking at the clock; time this process was not running, up to
+  ``MAX_STALL_CREDIT_MS``, does not count), a write to the port at most ``WRITE_TIMEOUT_S``,
   and the ramp at most 1.5 x its travel time + 2 s; a servo that stops answering ends
   playback with one line of error, torque switched off.
 
@@ -83,6 +84,12 @@ MAX_STATUS_BYTES = 255 + 4
 """The longest Protocol 1.0 status packet: LEN is one byte, plus header, ID and LEN."""
 EXCHANGE_SLACK_MS = 20.0
 """Added to twice the packet timeout: the most one request/response exchange may take."""
+HOST_STALL_MS = 50.0
+"""A gap this long between two reads of the port within one exchange is time this process
+did not run (a loaded machine): the SDK's receive loop reads without pausing. Such gaps
+are not counted against the exchange bound (the answer may be waiting in the port)."""
+MAX_STALL_CREDIT_MS = 2000.0
+"""The most such gaps may extend one exchange, so the bound stays a bound."""
 WRITE_TIMEOUT_S = 1.0
 """The most a write to the port may block (the adapter or the pty stops taking bytes)."""
 RAMP_TOLERANCE_TICKS = 20  # how close the ramp must get (gravity load leaves an error)
@@ -196,6 +203,8 @@ class Bus:
             that + EXCHANGE_SLACK_MS, on the monotonic clock (the SDK's is time.time())."""
 
             exchange_end_ms: float | None = None
+            last_read_ms = 0.0
+            stall_credit_ms = 0.0
 
             def getCurrentTime(self) -> float:  # noqa: N802
                 return time.monotonic() * 1000.0
@@ -210,12 +219,25 @@ class Bus:
                 self.packet_start_time = self.getCurrentTime()
                 self.packet_timeout = msec
                 self.exchange_end_ms = self.packet_start_time + 2.0 * msec + EXCHANGE_SLACK_MS
+                self.last_read_ms = self.packet_start_time
+                self.stall_credit_ms = 0.0
 
             def readPort(self, length: int) -> Any:  # noqa: N802
                 end = self.exchange_end_ms
-                if end is not None and self.getCurrentTime() > end:
-                    self.exchange_end_ms = None
-                    raise _ExchangeTimeoutError
+                if end is not None:
+                    now = self.getCurrentTime()
+                    gap = now - self.last_read_ms
+                    if gap > HOST_STALL_MS and self.stall_credit_ms < MAX_STALL_CREDIT_MS:
+                        # this process was not running: the bus' time did not run out,
+                        # and its answer may be waiting; both clocks move on by the gap
+                        gap = min(gap, MAX_STALL_CREDIT_MS - self.stall_credit_ms)
+                        self.stall_credit_ms += gap
+                        self.packet_start_time += gap
+                        end = self.exchange_end_ms = end + gap
+                    self.last_read_ms = now
+                    if now > end:
+                        self.exchange_end_ms = None
+                        raise _ExchangeTimeoutError
                 return super().readPort(length)
 
         self._port = PortHandler(self.port_name)
