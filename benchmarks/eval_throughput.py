@@ -35,12 +35,13 @@ for warp at its best batch of >= 100 candidates (robust: >= 100 x K worlds), for
 the thesis generation's own batch (100 candidates, 100 x K worlds; interpolated in
 log(batch) between the measured sizes around it, else the nearest measured one), and for
 the CPU threads backend measured in the same run. --cycles (default the spec's 5)
-shortens every rollout for a quick check; projections are then for that many cycles.
+shortens every rollout for a quick check; projections are then for that many cycles
+(--duration S: every rollout plays S simulated seconds instead, as ``duration_s``).
 Warp's CPU device runs a few thousand world-steps/s (a note on stderr for big batches):
 its numbers are no GPU speed.
 
 Run: python benchmarks/eval_throughput.py --backend warp [--device cuda:0]
-  [--batch-sizes 64,256,1024,4096,8192] [--cycles 5] [--trials 8] [--workers 2]
+  [--batch-sizes 64,256,1024,4096,8192] [--cycles 5 | --duration S] [--trials 8] [--workers 2]
   [--cpu-sample 64] [--repeats 3] [--json]
 """
 
@@ -197,7 +198,8 @@ def full_steps(spec: EvalSpec, genomes: np.ndarray, mass_kg: float) -> int:
     """Physics steps of one rollout that neither falls nor stops early (``controls``)."""
     sc, gait = spec.scenario(mass_kg), spec.gaits(genomes[:1])[0]
     dt = build_model(sc.robot).opt.timestep
-    return int(round(sc.settle_s / dt)) + int(round(sc.num_cycles * gait.period_s / dt)) + 1
+    play_s = sc.num_cycles * gait.period_s if sc.duration_s is None else sc.duration_s
+    return int(round(sc.settle_s / dt)) + int(round(play_s / dt)) + 1
 
 
 def timed(evaluate, spec: EvalSpec, genomes: np.ndarray, mass_kg: float):
@@ -318,6 +320,10 @@ def main_warp(args: argparse.Namespace) -> None:
         raise SystemExit("--trials, --cpu-sample, --repeats and --workers: at least 1")
     if args.cycles is not None and args.cycles < 1:
         raise SystemExit("--cycles: at least 1")
+    if args.duration is not None and not (0.1 <= args.duration <= 3600):
+        raise SystemExit("--duration: simulated seconds in 0.1..3600")
+    if args.duration is not None and args.cycles is not None:
+        raise SystemExit("--duration and --cycles: one or the other")
     out: dict = {
         "backend": "warp",
         "batch_sizes": sizes,
@@ -344,7 +350,12 @@ def main_warp(args: argparse.Namespace) -> None:
             spec, genomes = batch_population(sizes[-1], heavy=name == "heavy")
             if args.cycles is not None:
                 spec = replace(spec, num_cycles=args.cycles)
+            spec = replace(spec, duration_s=args.duration)
             out["sim_dt_s"], out["cycles"] = spec.sim_dt, spec.num_cycles
+            out["duration_s"] = args.duration
+            played = (
+                f"{spec.num_cycles} cycles" if args.duration is None else f"{args.duration:g} s"
+            )
             robust = robust_spec(spec, k)
             t0 = time.perf_counter()
             evaluate(spec, genomes[:1], mass)  # compile the kernels (first workload) and model
@@ -364,7 +375,7 @@ def main_warp(args: argparse.Namespace) -> None:
             }
             cpu, cpu_k = res["cpu"]["evals_per_s"], res["cpu_robust"]["evals_per_s"]
             say(
-                f"{name} ({mass} kg, {spec.num_cycles} cycles; warm-up call {warmup:.1f} s): "
+                f"{name} ({mass} kg, {played}; warm-up call {warmup:.1f} s): "
                 f"CPU threads ({args.workers} workers, {ncpu} candidates) {cpu:.2f} evals/s "
                 f"({res['cpu']['steps_per_s']:,.0f} steps/s), K={k}: {cpu_k:.2f} rollouts/s",
                 flush=True,
@@ -418,7 +429,7 @@ def main_warp(args: argparse.Namespace) -> None:
         return
     where = f"on {out['device']}{gpu_note}, CPU threads with {args.workers} workers on this machine"
     print(
-        f"full thesis experiment ({THESIS_EVALS} evaluations, {out['cycles']} cycles, light "
+        f"full thesis experiment ({THESIS_EVALS} evaluations, {played} each, light "
         f"workload) projected {where}:"
     )
     for label, proj in (
@@ -439,6 +450,9 @@ def main() -> None:
     warp.add_argument("--batch-sizes", default="64,256,1024,4096,8192")
     warp.add_argument("--device", default=None, help="Warp device; default: its choice")
     warp.add_argument("--cycles", type=int, default=None, help="default: the spec's 5")
+    warp.add_argument(
+        "--duration", type=float, default=None, help="simulated s per rollout instead of cycles"
+    )
     warp.add_argument("--trials", type=int, default=8, help="K of the robust projection")
     warp.add_argument("--cpu-sample", type=int, default=64, help="candidates for CPU")
     args = ap.parse_args()

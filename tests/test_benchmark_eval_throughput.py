@@ -1,6 +1,7 @@
 """benchmarks/eval_throughput.py --backend warp, for real on Warp's CPU device, tiny settings.
 
-One subprocess (batches of 2 and 4 worlds, 1 cycle, K = 2, a CPU sample of 2): the JSON
+One subprocess (batches of 2 and 4 worlds, 2 simulated s a rollout, K = 2, a CPU sample
+of 2): the JSON
 has every workload, batch and projection, its rates are positive, finite and follow from
 its own walls and step counts, and the projected hours follow from the reported rates.
 The threads path of the script (the default) is not run here: it is the same as before.
@@ -27,7 +28,7 @@ _spec.loader.exec_module(bench)
 
 SIZES, K = (2, 4), 2
 ARGS = ["--backend", "warp", "--device", "cpu", "--batch-sizes", ",".join(map(str, SIZES))]
-ARGS += ["--cycles", "1", "--trials", str(K), "--cpu-sample", "2", "--repeats", "1", "--json"]
+ARGS += ["--duration", "2", "--trials", str(K), "--cpu-sample", "2", "--repeats", "1", "--json"]
 
 
 @pytest.fixture(scope="module")
@@ -62,14 +63,14 @@ def test_structure_and_rates(result):
     assert result["backend"] == "warp" and result["device"] == "cpu"
     assert result["device_is_cpu"] is True
     assert result["batch_sizes"] == list(SIZES) and result["trials"] == K
-    assert result["cycles"] == 1 and result["repeats"] == 1 and result["cpu_sample"] == 2
+    assert result["duration_s"] == 2.0 and result["repeats"] == 1 and result["cpu_sample"] == 2
     assert result["compile_s"] > 0
     for name, mass in (("light", 0.58), ("heavy", 1.7)):
         res = result[name]
         assert res["mass_kg"] == mass and res["warmup_s"] > 0
         full = res["full_steps_per_eval"]
-        # settle 1 s plus one cycle of the original gait (11.782 s) at 2.5 ms
-        assert full == round(1.0 / result["sim_dt_s"]) + round(11.782 / result["sim_dt_s"]) + 1
+        # settle 1 s plus 2 s of the original gait at 2.5 ms, and the closing step
+        assert result["sim_dt_s"] == 0.0025 and full == 400 + 800 + 1
         check_rates(res["cpu"], 2, 0, full)
         check_rates(res["cpu_robust"], 1, K, full)
         assert [r["batch"] for r in res["warp"]] == list(SIZES)
