@@ -321,6 +321,9 @@ KEYS = {
     "zmp_error_m",
     "energy_j",
     "heading_change_deg",
+    "forward_speed_m_s",
+    "lateral_speed_m_s",
+    "turn_rate_deg_s",
     "mass_kg",
     "cycles",
     "sim_time_s",
@@ -351,6 +354,10 @@ def test_compute_metrics_values_and_types():
     assert result["abs_m"] == pytest.approx(0.05)
     assert result["zmp_error_m"] == pytest.approx(0.01)
     assert result["energy_j"] == pytest.approx(0.3)
+    # Never turns: the body frame is the world's, over the 0.3 s up to the fall.
+    assert result["forward_speed_m_s"] == pytest.approx(0.2 / 0.3)
+    assert result["lateral_speed_m_s"] == pytest.approx(0.03 / 0.3)
+    assert result["turn_rate_deg_s"] == 0.0
     assert result["mass_kg"] == MASS
     assert result["cycles"] == 3
     assert result["sim_time_s"] == pytest.approx(0.6)

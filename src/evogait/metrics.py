@@ -30,6 +30,11 @@ GRAVITY_M_S2 = 9.81
 # robot's weight (filters grazing contacts that carry no load).
 CONTACT_WEIGHT_FRACTION = 0.02
 
+DESCRIPTOR_KEYS = ("forward_speed_m_s", "turn_rate_deg_s", "lateral_speed_m_s")
+"""``compute_metrics`` keys a behaviour repertoire can use as descriptors, in this order:
+forward speed (m/s, negative = backward), turn rate (deg/s, positive = left) and lateral
+speed (m/s, positive = left), all in the torso's own frame over the valid samples."""
+
 
 def fall_index(traj: Trajectory, z_fall_m: float) -> int | None:
     """Index of the first sample where P is below the fall height.
@@ -292,6 +297,20 @@ def cycle_continuity(values_rad: np.ndarray) -> float:
     return float(np.mean(np.abs(v[:, -1] - v[:, 0])))
 
 
+def _yaw(traj: Trajectory, z_fall_m: float) -> np.ndarray:
+    """Unwrapped heading of the torso in rad over the valid samples, (n,).
+
+    The torso's forward (x) axis projected on the floor: the first column of its rotation
+    matrix, angle atan2(R_yx, R_xx); counter-clockwise seen from above is positive.
+    """
+    q = np.asarray(traj.torso_quat)[valid_slice(traj, z_fall_m)]
+    if q.shape[0] == 0:
+        return np.zeros(0)
+    w, x, y, z = q.T
+    # First column of the rotation matrix: the torso's x axis in the world.
+    return np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
+
+
 def heading_change(traj: Trajectory, z_fall_m: float) -> float:
     """How far the robot turned, from its torso's heading, over the valid samples.
 
@@ -306,13 +325,95 @@ def heading_change(traj: Trajectory, z_fall_m: float) -> float:
     Returns:
       Heading change in degrees; 0 with fewer than 2 samples.
     """
-    q = np.asarray(traj.torso_quat)[valid_slice(traj, z_fall_m)]
-    if q.shape[0] < 2:
+    yaw = _yaw(traj, z_fall_m)
+    if yaw.shape[0] < 2:
         return 0.0
-    w, x, y, z = q.T
-    # First column of the rotation matrix: the torso's x axis in the world.
-    yaw = np.unwrap(np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
     return float(np.degrees(yaw[-1] - yaw[0]))
+
+
+def body_displacement(traj: Trajectory, z_fall_m: float) -> tuple[float, float]:
+    """Horizontal path of P accumulated in the torso's own heading frame.
+
+    Each step dp = p_pos[k, :2] - p_pos[k - 1, :2] between consecutive valid samples is
+    rotated by -yaw, yaw being the heading of ``heading_change`` at the step's midpoint
+    (the mean of the unwrapped yaw at k - 1 and k), and the steps are summed. Forward is
+    the component along the heading, lateral the one to its left. A robot that never
+    turns gets (dx, dy) of ``displacement``; one walking a circle at constant speed gets
+    its arc length forward (the sum of the chords, each parallel to the heading at its
+    midpoint) and 0 lateral.
+
+    Args:
+      traj: the rollout.
+      z_fall_m: fall height of P in m.
+
+    Returns:
+      (forward, lateral) in m; forward < 0 walks backward, lateral > 0 steps to the left
+      (counter-clockwise positive, as ``heading_change``); (0.0, 0.0) with fewer than
+      two valid samples.
+    """
+    p = np.asarray(traj.p_pos)[valid_slice(traj, z_fall_m), :2]
+    if p.shape[0] < 2:
+        return 0.0, 0.0
+    yaw = _yaw(traj, z_fall_m)
+    mid = 0.5 * (yaw[1:] + yaw[:-1])  # heading at each step's midpoint
+    c, s = np.cos(mid), np.sin(mid)
+    step = np.diff(p, axis=0)  # (n - 1, 2) world-frame steps
+    forward = np.sum(c * step[:, 0] + s * step[:, 1])
+    lateral = np.sum(-s * step[:, 0] + c * step[:, 1])
+    return float(forward), float(lateral)
+
+
+def _valid_span(traj: Trajectory, z_fall_m: float) -> float:
+    """time_s[last valid] - time_s[0] in s; 0.0 with fewer than two valid samples."""
+    t = np.asarray(traj.time_s, dtype=float)[valid_slice(traj, z_fall_m)]
+    return float(t[-1] - t[0]) if t.shape[0] >= 2 else 0.0
+
+
+def _per_second(value: float, span_s: float) -> float:
+    """value / span_s, 0.0 for an empty span (a rollout without duration has no rate)."""
+    return float(value / span_s) if span_s != 0.0 else 0.0
+
+
+def forward_speed(traj: Trajectory, z_fall_m: float) -> float:
+    """Speed along the torso's heading: forward ``body_displacement`` over the valid time.
+
+    Args:
+      traj: the rollout.
+      z_fall_m: fall height of P in m.
+
+    Returns:
+      Speed in m/s (negative = backward), over time_s[last valid] - time_s[0]; 0.0 when
+      that span is 0 or there are fewer than two valid samples.
+    """
+    return _per_second(body_displacement(traj, z_fall_m)[0], _valid_span(traj, z_fall_m))
+
+
+def lateral_speed(traj: Trajectory, z_fall_m: float) -> float:
+    """Sideways speed in the torso's frame: lateral ``body_displacement`` over the valid time.
+
+    Args:
+      traj: the rollout.
+      z_fall_m: fall height of P in m.
+
+    Returns:
+      Speed in m/s (positive = to the robot's left); 0.0 when the valid time span is 0
+      or there are fewer than two valid samples.
+    """
+    return _per_second(body_displacement(traj, z_fall_m)[1], _valid_span(traj, z_fall_m))
+
+
+def turn_rate(traj: Trajectory, z_fall_m: float) -> float:
+    """Mean turning rate: ``heading_change`` over the valid time.
+
+    Args:
+      traj: the rollout.
+      z_fall_m: fall height of P in m.
+
+    Returns:
+      Rate in deg/s (positive = turning left, counter-clockwise from above); 0.0 when
+      the valid time span is 0 or there are fewer than two valid samples.
+    """
+    return _per_second(heading_change(traj, z_fall_m), _valid_span(traj, z_fall_m))
 
 
 def _json_float(value: float) -> float | None:
@@ -331,11 +432,12 @@ def compute_metrics(traj: Trajectory, z_fall_m: float, penalty_m: float) -> dict
 
     Returns:
       Dict with keys distance_m, dx_m, dy_m, straightness_m, fell, time_to_fall_s,
-      fall_penalty_m, abs_m, zmp_error_m, energy_j, heading_change_deg, mass_kg, cycles, sim_time_s,
-      unstable, error. Values are plain Python floats, an int (cycles), bools, a str
-      (error) or None: time_to_fall_s is None without a fall, zmp_error_m is None
-      without foot contact, and any other non-finite float (possible only on corrupt
-      input) is None as well.
+      fall_penalty_m, abs_m, zmp_error_m, energy_j, heading_change_deg, forward_speed_m_s,
+      lateral_speed_m_s, turn_rate_deg_s (``forward_speed``, ``lateral_speed``,
+      ``turn_rate``), mass_kg, cycles, sim_time_s, unstable, error. Values are plain
+      Python floats, an int (cycles), bools, a str (error) or None: time_to_fall_s is
+      None without a fall, zmp_error_m is None without foot contact, and any other
+      non-finite float (possible only on corrupt input) is None as well.
     """
     dx, dy = displacement(traj, z_fall_m)
     t_fall = time_to_fall(traj, z_fall_m)
@@ -351,6 +453,9 @@ def compute_metrics(traj: Trajectory, z_fall_m: float, penalty_m: float) -> dict
         "zmp_error_m": _json_float(zmp_error(traj, z_fall_m)),
         "energy_j": _json_float(energy(traj, z_fall_m)),
         "heading_change_deg": _json_float(heading_change(traj, z_fall_m)),
+        "forward_speed_m_s": _json_float(forward_speed(traj, z_fall_m)),
+        "lateral_speed_m_s": _json_float(lateral_speed(traj, z_fall_m)),
+        "turn_rate_deg_s": _json_float(turn_rate(traj, z_fall_m)),
         "mass_kg": _json_float(traj.mass_kg),
         "cycles": int(traj.num_cycles),
         "sim_time_s": _json_float(traj.duration_s),
@@ -404,4 +509,7 @@ METRICS: dict[str, MetricFn] = {
     "zmp_fitness": zmp_fitness,
     "energy": energy,
     "heading_change": heading_change,
+    "forward_speed": forward_speed,
+    "lateral_speed": lateral_speed,
+    "turn_rate": turn_rate,
 }

@@ -32,6 +32,7 @@ import numpy as np
 from pydantic import Field
 
 from evogait.fitness import MAX_WEIGHT
+from evogait.metrics import DESCRIPTOR_KEYS
 from evogait.section import Section
 
 MAX_TRIALS = 256
@@ -115,11 +116,21 @@ def _mean_of(values: list[Any]) -> Any:
     return float(np.mean(nums))
 
 
+def _median_of(values: list[Any]) -> float | None:
+    """Median of the numbers that are set (None where none is)."""
+    nums = [v for v in values if v is not None]
+    return float(np.median(nums)) if nums else None
+
+
 def merge_trial_metrics(trials: Sequence[dict], fitness: float, fell_rate: float) -> dict:
     """One individual's metrics over its K variant rollouts (``score.score`` dicts).
 
     Numbers are the mean over the trials where they are set (time_to_fall_s: over those
-    that fell; a value that is the same int on every trial, like cycles, stays that int);
+    that fell; a value that is the same int on every trial, like cycles, stays that int),
+    except the behaviour descriptors (``metrics.DESCRIPTOR_KEYS``: forward speed, turn
+    rate, lateral speed), which are the median over the trials where they are set (None
+    where none is): a descriptor measured on randomised robots is noisy, and one odd
+    variant must not move a gait to another cell of a repertoire;
     'fell' and 'unstable' are True if any trial was; 'error' is the first trial's error
     as 'trial t: ...'; 'sim_steps' is the sum. Added: 'fitness' (the aggregate, None if
     not finite), 'trials' (K), 'fall_rate' (fraction of trials that fell) and
@@ -143,6 +154,8 @@ def merge_trial_metrics(trials: Sequence[dict], fitness: float, fell_rate: float
             out[key] = errs[0] if errs else None
         elif key == "sim_steps":
             out[key] = int(sum(v or 0 for v in vals))
+        elif key in DESCRIPTOR_KEYS:
+            out[key] = _median_of(vals)
         elif all(v is None or (isinstance(v, int | float) and not isinstance(v, bool))
                  for v in vals):  # fmt: skip
             out[key] = _mean_of(vals)
