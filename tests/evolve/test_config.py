@@ -254,6 +254,7 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
             "period": C.PeriodConfig().model_dump(mode="json"),  # before the period gene
             "oscillator": C.OscillatorConfig().model_dump(mode="json"),
             "nsga2": C.NSGA2Config().model_dump(mode="json"),  # before NSGA-II
+            "repertoire": C.RepertoireConfig().model_dump(mode="json"),  # before QD
             "keep_start": False,  # before keep_start: the start gait never scored
         },
         "simulation": {

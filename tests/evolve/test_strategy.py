@@ -16,7 +16,12 @@ BASE = np.tile(np.linspace(400.0, 600.0, 8), (3, 1))  # (M=3, T=8)
 def _told(strategy, state, fitness=None):
     genomes, state = strategy.ask(np.random.default_rng(1), state)
     fitness = np.linspace(0, 1, len(genomes)) if fitness is None else fitness
-    metrics = [{"id": float(f)} for f in fitness]
+    # What every strategy may read: the repertoire's survival, power and descriptors too.
+    metrics = [
+        {"id": float(f), "fell": False, "unstable": False, "energy_j": 1.0, "sim_time_s": 2.0,
+         "time_to_fall_s": None, "forward_speed_m_s": 0.1 * float(f), "turn_rate_deg_s": 0.0}
+        for f in fitness
+    ]  # fmt: skip
     return strategy.tell(genomes, np.asarray(fitness, float), metrics, state)
 
 
@@ -56,7 +61,7 @@ def test_ask_draws_as_next_generation_and_elites_keep_their_metrics(selection):
     np.testing.assert_array_equal(asked.population, new_pop)
     if selection == "tournament":
         np.testing.assert_array_equal(asked.fitness, new_fit)
-        assert asked.metrics[:2] == ({"id": 0.5}, {"id": 0.3})  # the elites, best first
+        assert [m["id"] for m in asked.metrics[:2]] == [0.5, 0.3]  # the elites, best first
         assert len(genomes) == 4
     else:  # group winners are evaluated again
         assert np.isnan(asked.fitness).all() and len(genomes) == 6

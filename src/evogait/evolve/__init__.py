@@ -4,7 +4,8 @@
 (thesis sections 4.1 and 4.3-4.5) as pure numpy functions; ``ga.ThesisGA`` is the
 first strategy (init / ask / tell over ``state.GAState``), ``cmaes.CMAES`` the second
 (pycma's CMA-ES over ``state.CMAState``), ``nsga2.NSGA2`` the third (multi-objective,
-over ``state.NSGAState``); ``problem`` turns genomes into
+over ``state.NSGAState``), ``repertoire.Repertoire`` the fourth (quality diversity,
+pyribs' CMA-MAE or MAP-Elites over ``state.QDState``); ``problem`` turns genomes into
 gaits for evaluation; ``runner`` is the only loop. The registries below are the single
 source of the strategy and representation names (config literals derive from them).
 """
@@ -19,6 +20,7 @@ STRATEGIES: dict[str, str] = {
     "thesis_ga": "evogait.evolve.ga:ThesisGA",
     "cmaes": "evogait.evolve.cmaes:CMAES",
     "nsga2": "evogait.evolve.nsga2:NSGA2",
+    "repertoire": "evogait.evolve.repertoire:Repertoire",
 }
 """Strategy name -> its class, "module:class": ``cls(cfg)`` with init / ask / tell,
 ``initial_population``, ``diversity`` and ``state_class`` (its checkpoint state)."""

@@ -25,6 +25,7 @@ Example:
 from __future__ import annotations
 
 import json
+import math
 import re
 import tomllib
 from collections.abc import Mapping
@@ -181,6 +182,82 @@ class OscillatorConfig(Section):
     """Largest offset of a joint from the ready pose, ticks (200: 59 degrees)."""
     max_amplitude_ticks: Ticks = 120.0
     """Largest amplitude of one harmonic, ticks (120: 35 degrees)."""
+    drive: tuple[int, ...] = Field((), max_length=32, strict=False)
+    """Servo IDs driven besides the start gait's (from where it holds them), e.g. the hip
+    yaw servos [7, 8] a turn needs; the start gait encodes with them standing still."""
+
+
+DESCRIPTORS = ("forward_speed", "turn_rate", "lateral_speed")
+"""Behaviour descriptors a repertoire can map, each a metric of the rollout (metrics.py:
+body-frame forward speed in m/s, turn rate in deg/s, leftward speed in m/s)."""
+MAX_CELLS = 100_000
+"""Most cells of a repertoire's grid (the archive holds one genome per cell)."""
+
+Range = tuple[float, float]
+
+
+class RepertoireConfig(Section):
+    """``[search.repertoire]``: quality-diversity search (strategy 'repertoire', pyribs):
+    a grid over behaviour descriptors, each cell the best gait found for that behaviour."""
+
+    algorithm: Literal["cma_mae", "map_elites"] = "cma_mae"
+    """'cma_mae': CMA-MAE (pyribs' EvolutionStrategyEmitter with an improvement ranker over
+    an archive with a learning rate); 'map_elites': MAP-Elites (Gaussian variation of
+    archive elites)."""
+    descriptors: tuple[Literal[DESCRIPTORS], ...] = Field(  # type: ignore[valid-type]
+        ("forward_speed", "turn_rate"), min_length=1, max_length=3, strict=False
+    )
+    """The grid's axes, in order: 'forward_speed', 'turn_rate', 'lateral_speed'."""
+    cells: tuple[int, ...] = Field((16, 12), min_length=1, max_length=3, strict=False)
+    """Cells per axis, one number per descriptor (each 1..1000)."""
+    forward_speed: Range = Field((-0.15, 0.25), strict=False)
+    """Range of the forward-speed axis in m/s (negative: backward)."""
+    turn_rate: Range = Field((-60.0, 60.0), strict=False)
+    """Range of the turn-rate axis in deg/s (positive: left)."""
+    lateral_speed: Range = Field((-0.1, 0.1), strict=False)
+    """Range of the lateral-speed axis in m/s (positive: left)."""
+    num_emitters: int = Field(4, ge=1, le=64)
+    """Emitters; they share population_size genomes a generation (the first ones one more
+    where it does not divide)."""
+    sigma0: float = Field(0.05, gt=0, le=1)
+    """Initial step size as a fraction of the gene range."""
+    learning_rate: float = Field(0.01, gt=0, le=1)
+    """CMA-MAE's archive learning rate alpha (1: CMA-ME; ignored by MAP-Elites)."""
+    min_survival: float = Field(1.0, gt=0, le=1)
+    """Fraction of the K variants (nominal: the one rollout) a gait must stay up on to
+    enter a cell; a gait below it fails the cell."""
+    power_scale_w: float = Field(5.0, gt=0, le=1000)
+    """Objective inside a cell: survival / (1 + mean servo power / power_scale_w)."""
+    seeds: tuple[PathText, ...] = Field((), max_length=64, strict=False)
+    """Gaits (files or built-in names) the emitters start from besides the start gait."""
+
+    @model_validator(mode="after")
+    def _check(self) -> RepertoireConfig:
+        twice = sorted({d for d in self.descriptors if self.descriptors.count(d) > 1})
+        if twice:
+            raise ValueError(f"descriptors: {', '.join(twice)} given more than once")
+        if len(self.cells) != len(self.descriptors):
+            raise ValueError(
+                f"cells: {len(self.cells)} numbers for {len(self.descriptors)} descriptors"
+            )
+        if any(not 1 <= c <= 1000 for c in self.cells):
+            raise ValueError("cells: each axis has 1..1000 cells")
+        total = 1
+        for c in self.cells:
+            total *= c
+        if total > MAX_CELLS:
+            raise ValueError(f"cells: {total} cells in all, at most {MAX_CELLS}")
+        for name in DESCRIPTORS:
+            lo, hi = getattr(self, name)
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                raise ValueError(f"{name}: a range [low, high] with low < high, got {lo}, {hi}")
+            if max(abs(lo), abs(hi)) > (1000.0 if name == "turn_rate" else 10.0):
+                raise ValueError(f"{name}: [{lo:g}, {hi:g}] is beyond any walk")
+        return self
+
+    def ranges(self) -> list[Range]:
+        """The (low, high) of each descriptor, in order."""
+        return [getattr(self, d) for d in self.descriptors]
 
 
 class NSGA2Config(Section):
@@ -218,7 +295,8 @@ class SearchConfig(Section):
     strategy: Literal[tuple(STRATEGIES)] = "thesis_ga"  # type: ignore[valid-type]
     """Search strategy (a key of evolve.STRATEGIES): 'thesis_ga', the thesis' GA;
     'cmaes', CMA-ES (pycma) from the start gait, its population population_size;
-    'nsga2', NSGA-II over the objectives of [search.nsga2]."""
+    'nsga2', NSGA-II over the objectives of [search.nsga2]; 'repertoire', quality
+    diversity over the behaviour grid of [search.repertoire]."""
     representation: Literal[tuple(REPRESENTATIONS)] = "matrix"  # type: ignore[valid-type]
     """Genome representation (a key of evolve.REPRESENTATIONS): 'matrix', motors x
     timestamps in AX-12 ticks (thesis eq. 3.3); 'oscillator', per joint an offset and
@@ -257,9 +335,15 @@ class SearchConfig(Section):
     period: PeriodConfig = PeriodConfig()
     oscillator: OscillatorConfig = OscillatorConfig()
     nsga2: NSGA2Config = NSGA2Config()
+    repertoire: RepertoireConfig = RepertoireConfig()
 
     @model_validator(mode="after")
     def _check(self) -> SearchConfig:
+        if self.strategy == "repertoire" and self.population_size < self.repertoire.num_emitters:
+            raise ValueError(
+                f"population_size ({self.population_size}) is smaller than "
+                f"repertoire.num_emitters ({self.repertoire.num_emitters})"
+            )
         ga = self.strategy == "thesis_ga"  # the GA's operators decide nothing for CMA-ES
         if ga and self.num_elites >= self.population_size:
             raise ValueError(
@@ -441,7 +525,9 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     robot, which is what such runs simulated, and without ``duration_s`` plays its
     cycles. A thesis-GA ``[search]`` without ``cmaes``
     (before CMA-ES) gets its defaults, which that strategy never reads; likewise any
-    other strategy's ``[search]`` without ``nsga2`` (before NSGA-II). One without
+    other strategy's ``[search]`` without ``nsga2`` (before NSGA-II) or ``repertoire``
+    (before the repertoire), and an oscillator without ``drive`` drives no more servos
+    than its start gait's. One without
     ``period`` (before the period gene) gets a fixed period and the oscillator defaults,
     which a matrix run never reads; one without ``keep_start`` never evaluated its start
     gait (``OLD_KEEP_START``). A ``[fitness]`` without ``heading`` weighs it 0; an
@@ -474,6 +560,20 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     if isinstance(search, Mapping) and "nsga2" not in search and search.get("strategy") != "nsga2":
         # Runs before NSGA-II: [search.nsga2] decides nothing for the other strategies.
         out["search"] = search = {**search, "nsga2": NSGA2Config().model_dump(mode="json")}
+    if (
+        isinstance(search, Mapping)
+        and "repertoire" not in search
+        and search.get("strategy") != "repertoire"
+    ):
+        # Runs before the repertoire: [search.repertoire] decides nothing for the others.
+        out["search"] = search = {
+            **search,
+            "repertoire": RepertoireConfig().model_dump(mode="json"),
+        }
+    osc = search.get("oscillator") if isinstance(search, Mapping) else None
+    if isinstance(osc, Mapping) and "drive" not in osc:
+        # Runs before `drive` drove their start gait's servos only.
+        out["search"] = search = {**search, "oscillator": {**osc, "drive": []}}
     if isinstance(search, Mapping) and "keep_start" not in search:
         # Runs before keep_start never evaluated their start gait.
         out["search"] = {**search, "keep_start": OLD_KEEP_START}

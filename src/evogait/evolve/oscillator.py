@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from evogait import units
-from evogait.evolve.problem import gait_of
+from evogait.evolve.problem import gait_of, hold_in_ticks
 from evogait.evolve.timebase import GENE_HI, TimeBase
 from evogait.gait import Gait, MatrixGait
 
@@ -87,6 +87,42 @@ def joint_groups(gait: Gait, symmetric: bool) -> tuple[tuple[int, int | None, fl
             taken.add(partner)
         taken.add(k)
     return tuple(groups)
+
+
+def with_driven(gait: Gait, motor_ids: tuple[int, ...]) -> Gait:
+    """``gait`` driving ``motor_ids`` (a superset of its own, in that order): a matrix gait
+    in ticks whose new rows stand still where ``gait`` holds them (its ``hold``, else the
+    ready pose), so it plays exactly as before. ``gait`` itself when nothing is added.
+
+    Raises ValueError if ``gait`` drives a servo ``motor_ids`` lacks.
+    """
+    own = tuple(gait.motor_ids)
+    if own == tuple(motor_ids):
+        return gait
+    missing = [i for i in own if i not in motor_ids]
+    if missing:
+        raise ValueError(f"the gait drives servo(s) {missing} that the genome does not")
+    spec, ids = gait.spec, np.array(own)
+    table = gait.to_matrix(SAMPLES).table
+    rad = units.to_rad(table.T, gait.units, ids, robot=spec)
+    ticks = units.rad_to_ticks(rad, ids, robot=spec).T  # (M, S)
+    held = hold_in_ticks(gait)
+    rows = []
+    for i in motor_ids:
+        if i in own:
+            rows.append(ticks[own.index(i)])
+        else:
+            still = held.get(i, float(spec.ready_pose_ticks[spec.servo_ids.index(i)]))
+            rows.append(np.full(SAMPLES, still))
+    return MatrixGait(
+        table=np.array(rows),
+        motor_ids=tuple(motor_ids),
+        units="ax12",
+        period_s=gait.period_s,
+        hold={i: v for i, v in held.items() if i not in motor_ids},
+        robot=gait.robot,
+        compliance=gait.compliance,
+    )
 
 
 @dataclass(frozen=True)
@@ -141,6 +177,8 @@ class Oscillator:
     """Largest amplitude of one harmonic in ticks (120: 35 degrees)."""
     timebase: TimeBase | None = None
     """The period gene's range; None: the template's period, not searched."""
+    drive: tuple[int, ...] = ()
+    """Servo IDs driven besides the template's (``with_driven``), e.g. the hip yaw."""
 
     name = "oscillator"
     lo, hi = 0.0, GENE_HI
@@ -148,6 +186,13 @@ class Oscillator:
     def __post_init__(self) -> None:
         if not 1 <= self.harmonics <= MAX_HARMONICS:
             raise ValueError(f"harmonics must be 1..{MAX_HARMONICS}, got {self.harmonics}")
+        if self.drive:
+            spec, own = self.template.spec, tuple(self.template.motor_ids)
+            unknown = [i for i in self.drive if i not in spec.servo_ids]
+            if unknown:
+                raise ValueError(f"drive: {unknown} are not servos of {spec.name}")
+            ids = own + tuple(i for i in spec.servo_ids if i in self.drive and i not in own)
+            object.__setattr__(self, "template", with_driven(self.template, ids))
 
     @property
     def num_groups(self) -> int:
@@ -172,7 +217,9 @@ class Oscillator:
     def encode(self, gait: Gait) -> np.ndarray:
         """Least-squares genome of ``gait``: its first K harmonics about the ready pose
         (pairs: the mean of the right joint and the mirrored left one), clipped to the
-        gene ranges; the period gene from its period."""
+        gene ranges; the period gene from its period. A gait driving fewer servos than
+        the genome has them stand still (``with_driven``)."""
+        gait = with_driven(gait, tuple(self.template.motor_ids))
         spec, ids = gait.spec, np.array(gait.motor_ids)
         table = gait.to_matrix(SAMPLES).table  # (M, S) in the gait's units
         rad = units.to_rad(table.T, gait.units, ids, robot=spec)
@@ -205,4 +252,11 @@ class Oscillator:
         return genome[None, :]
 
 
-__all__ = ["MAX_HARMONICS", "SAMPLES", "Oscillator", "OscillatorDecoder", "joint_groups"]
+__all__ = [
+    "MAX_HARMONICS",
+    "SAMPLES",
+    "Oscillator",
+    "OscillatorDecoder",
+    "joint_groups",
+    "with_driven",
+]

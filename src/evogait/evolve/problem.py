@@ -190,6 +190,7 @@ def make_run_problem(cfg: RunConfig, template: Gait):
             symmetric=osc.symmetric,
             max_offset=osc.max_offset_ticks,
             max_amplitude=osc.max_amplitude_ticks,
+            drive=tuple(osc.drive),
         )
     return make_problem(search.representation, template, **options)
 

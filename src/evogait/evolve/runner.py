@@ -108,6 +108,8 @@ def _initial(cfg: RunConfig, problem, strategy, allow_pickle: bool = False) -> n
     """Generation 0 of stage 1: drawn from default_rng([seed, 0, 0])."""
     rng = np.random.default_rng([cfg.seed, 0, 0])
     base = problem.encode(problem.template)
+    if hasattr(strategy, "use_problem"):  # the repertoire encodes its seed gaits
+        strategy.use_problem(problem)
     init, size = cfg.search.init, cfg.search.population_size
     if init.source != "population":
         return strategy.initial_population(rng, base)
@@ -126,6 +128,13 @@ def _warn(line: str) -> None:
     warnings.warn(line, stacklevel=3)
 
 
+def keeps_start(cfg: RunConfig) -> bool:
+    """Whether the run scores and keeps its stages' start gaits (``search.keep_start``).
+    A repertoire never does: its generation 0 adds the start gait to the archive, and its
+    objective is not the [fitness] a start gait is scored by."""
+    return cfg.search.keep_start and cfg.search.strategy != "repertoire"
+
+
 def _stage_start(cfg: RunConfig, template: Gait, stage_bests: list[dict], s: int) -> Gait | None:
     """The gait stage ``s`` starts from and evaluates once (``search.keep_start``), or None.
 
@@ -133,7 +142,7 @@ def _stage_start(cfg: RunConfig, template: Gait, stage_bests: list[dict], s: int
     start has none). Later stages: the previous stage's best, read back from its gait
     document as a resumed run reads it, so both evaluate the same gait.
     """
-    if not cfg.search.keep_start:
+    if not keeps_start(cfg):
         return None
     if s == 0:
         return template if cfg.search.init.source == "gait" else None
@@ -165,7 +174,7 @@ def _best_of(state: GAState, start: dict | None) -> tuple[float, dict, bool]:
 def _check_start(state: dict, cfg: RunConfig, source: str) -> None:
     """A checkpoint of a keep_start stage holds its start's score, and no other."""
     start = state.get("start")
-    expects = cfg.search.keep_start and (state["stage"] > 0 or cfg.search.init.source == "gait")
+    expects = keeps_start(cfg) and (state["stage"] > 0 or cfg.search.init.source == "gait")
     ok = (
         isinstance(start, dict)
         and start.get("stage") == state["stage"] + 1
@@ -258,6 +267,8 @@ def _row(cfg, s, g, state: GAState, diversity: float, new_metrics, wall_s,
         "diversity_ticks": diversity,
         "num_evals": num_evals,
         **kept,
+        # The repertoire's archive: cells filled, coverage, QD score, best cell.
+        **(state.row_fields() if hasattr(state, "row_fields") else {}),
         # Only robust runs carry these, so a nominal run's rows stay as they were.
         **({"trials": trials, "evaluations": evaluations} if trials else {}),
         "evals_per_s": evaluations / wall_s if wall_s > 0 else None,

@@ -273,3 +273,109 @@ class NSGAState(_StrategyState):
             raise ValueError("NSGA-II objectives hold inf values")
         if (state.rank < 0).any() or (state.crowding < 0).any():
             raise ValueError("NSGA-II rank or crowding is negative (not told)")
+
+
+@dataclass(frozen=True)
+class QDState(_StrategyState):
+    """One generation of the repertoire (``evolve.repertoire``): a GAState (the generation's
+    batch, its fitness the objective inside a cell) plus what rebuilds pyribs and the
+    archive itself, as arrays.
+
+    pyribs' scheduler and emitters are not data, so, as for CMA-ES, the state keeps what
+    recreates them exactly: the stage's scheduler seed, the emitters' start points and
+    every generation's results (``history``), replayed through add/ask/tell on resume (no
+    physics). The archive (its filled cells) is kept too, as plain arrays, for whoever
+    reads a run directory, and a replay must give it again bit for bit.
+    """
+
+    EXTRA: ClassVar[dict[str, type]] = {
+        "seed": np.int64,
+        "x0": np.float64,
+        "initial": np.float64,
+        "history": np.float64,
+        "dims": np.int64,
+        "cells": np.int64,
+        "elites": np.float64,
+        "objective": np.float64,
+        "measures": np.float64,
+        "survival": np.float64,
+        "power_w": np.float64,
+        "found": np.int64,
+    }
+    WHAT: ClassVar[str] = "repertoire"
+
+    seed: int = 0
+    """Seed of the stage's archive and emitters (0: not drawn yet)."""
+    x0: np.ndarray | None = None
+    """(E, N) start point of each emitter, genes in [0, 1023]."""
+    initial: np.ndarray | None = None
+    """(P, N) the stage's generation 0 (seeds and their perturbations), added as it is."""
+    history: np.ndarray | None = None
+    """(G, P, 3 + D) per generation and member: objective, survival, power in W, then the D
+    descriptors (what the archive was told)."""
+    dims: np.ndarray | None = None
+    """(D,) cells per descriptor axis."""
+    cells: np.ndarray | None = None
+    """(F,) grid index of each filled cell, ascending."""
+    elites: np.ndarray | None = None
+    """(F, N) the genome in each filled cell, flattened (N genes of the genome's shape)."""
+    objective: np.ndarray | None = None
+    """(F,) its objective."""
+    measures: np.ndarray | None = None
+    """(F, D) its descriptors."""
+    survival: np.ndarray | None = None
+    """(F,) its survival over the generation's variants."""
+    power_w: np.ndarray | None = None
+    """(F,) its mean servo power in W."""
+    found: np.ndarray | None = None
+    """(F,) the generation of the stage it was found in."""
+
+    def row_fields(self) -> dict:
+        """The log row's repertoire fields: cells filled, coverage, QD score (sum of the
+        filled cells' objectives, all >= 0) and the best cell's objective."""
+        total = int(np.prod(self.dims)) if self.dims is not None and self.dims.size else 0
+        filled = 0 if self.cells is None else len(self.cells)
+        return {
+            "cells_filled": filled,
+            "coverage": filled / total if total else 0.0,
+            "qd_score": float(self.objective.sum()) if filled else 0.0,
+            "archive_best": float(self.objective.max()) if filled else None,
+        }
+
+    @classmethod
+    def _check_told(cls, state: QDState, expect: Expected) -> None:
+        p, n = expect.population_size, int(np.prod(expect.genome_shape))
+        g = expect.generations_told
+        if state.dims is None or state.dims.ndim != 1 or not 1 <= state.dims.size <= 3:
+            raise ValueError("repertoire dims is not a grid's")
+        d, f = state.dims.size, len(state.cells) if state.cells is not None else -1
+        why = (
+            _why_not("initial", state.initial, np.float64, (p, n))
+            or _why_not("x0", state.x0, np.float64, (len(state.x0), n) if state.x0.ndim else ())
+            or _why_not("history", state.history, np.float64, (g, p, 3 + d))
+            or _why_not("cells", state.cells, np.int64, (f,))
+            or _why_not("elites", state.elites, np.float64, (f, n))
+            or _why_not("objective", state.objective, np.float64, (f,))
+            or _why_not("measures", state.measures, np.float64, (f, d))
+            or _why_not("survival", state.survival, np.float64, (f,))
+            or _why_not("power_w", state.power_w, np.float64, (f,))
+            or _why_not("found", state.found, np.int64, (f,))
+        )
+        if why:
+            raise ValueError(f"repertoire {why}")
+        for name in ("initial", "x0", "elites"):
+            a = getattr(state, name)
+            if a.size and (a.min() < expect.lo or a.max() > expect.hi):
+                raise ValueError(f"repertoire {name} outside [{expect.lo:g}, {expect.hi:g}]")
+        total = int(np.prod(state.dims))
+        if (state.dims < 1).any() or (f and (state.cells.min() < 0 or state.cells.max() >= total)):
+            raise ValueError("repertoire cells outside its grid")
+        if f > 1 and (np.diff(state.cells) <= 0).any():
+            raise ValueError("repertoire cells are not ascending and distinct")
+        if not isinstance(state.seed, int) or not 1 <= state.seed < 2**31 - 64:
+            raise ValueError("repertoire seed is not one it draws")
+        late = f and ((state.found < 0).any() or (state.found >= g).any())
+        if f and ((state.objective <= 0).any() or late):
+            raise ValueError("repertoire archive holds a failed gait or a future generation")
+        if not np.array_equal(state.history[-1][:, 0], state.fitness):
+            raise ValueError("repertoire history does not end with the generation's objective")
