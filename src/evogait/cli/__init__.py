@@ -18,7 +18,7 @@ import warnings
 
 import click
 
-from evogait.cli import front, hardware, identify, results, robust, run
+from evogait.cli import front, hardware, identify, repertoire, results, robust, run
 from evogait.errors import EvogaitError
 
 
@@ -67,6 +67,7 @@ for _command in (
     *hardware.COMMANDS,
     *identify.COMMANDS,
     *front.COMMANDS,
+    *repertoire.COMMANDS,
 ):
     cli.add_command(_command)
 

@@ -258,6 +258,36 @@ def plot_progress(rows: Sequence[dict], population_size: int | None = None) -> F
     return fig
 
 
+def plot_qd_progress(rows: Sequence[dict], num_cells: int) -> Figure:
+    """QD score and coverage of a repertoire run's archive after every generation.
+
+    Args:
+      rows: metrics.jsonl rows of a repertoire run in order (``qd_score``, ``coverage``,
+        ``cells_filled``); x is the row index, stages marked.
+      num_cells: cells of the grid (the coverage panel's title).
+
+    Returns:
+      The figure: QD score above, coverage in % below (one line each).
+    """
+    x = np.arange(len(rows))
+    marker = "." if len(rows) < 60 else None
+    with _style():
+        fig = Figure(figsize=(8.5, 5.6), layout="constrained")
+        top, bottom = fig.subplots(2, 1, sharex=True)
+        top.plot(x, _num(rows, "qd_score"), color="tab:green", marker=marker, label="QD score")
+        top.set_ylabel("QD score (sum of objectives)")
+        top.set_title("QD score of the archive", pad=16)
+        top.set_ylim(bottom=0.0)
+        _stage_marks(top, rows)
+        bottom.plot(x, 100.0 * _num(rows, "coverage"), color="tab:blue", marker=marker,
+                    label="coverage")  # fmt: skip
+        bottom.set_ylabel("cells filled (%)")
+        bottom.set_ylim(bottom=0.0)
+        bottom.set_xlabel("generation (all stages in sequence)")
+        bottom.set_title(f"Coverage of the grid's {num_cells} cells")
+    return fig
+
+
 # -- trajectories ------------------------------------------------------------------------
 
 

@@ -316,6 +316,10 @@ def build_report(
         from evogait.viz.pareto import report_section
 
         report_section(page, run.run_dir, allow_pickle)
+    if cfg.search.strategy == "repertoire":
+        from evogait.viz.repertoire import report_section as repertoire_section
+
+        repertoire_section(page, run, allow_pickle)
     step(progress_fn, "plot figures", num_figs, num_figs)
 
     robust = None
