@@ -6,8 +6,9 @@ the rollout, ``metrics``) holds in each cell the best gait found for that behavi
 MAP-Elites (Mouret & Clune 2015) and "Robots that can adapt like animals" (Cully et al.
 2015). The search is pyribs' (Tjanaka et al. 2023): CMA-MAE (Fontaine & Nikolaidis 2023;
 ``EvolutionStrategyEmitter`` with the improvement ranker, ``mu`` selection and basic
-restarts, over an archive with learning rate alpha and threshold 0, and a result archive
-that keeps each cell's best) or MAP-Elites (``GaussianEmitter``, an archive with alpha 1).
+restarts, over an archive with learning rate alpha and threshold 0) or MAP-Elites
+(``GaussianEmitter``, an archive with alpha 1, gaits added one at a time). The repertoire
+itself is a separate plain archive of each cell's best gait that stood.
 
 Objective inside a cell: stay up and move smoothly. A gait that stands on fewer than
 ``min_survival`` of the generation's K variants (nominal: falls) or breaks the physics
@@ -152,18 +153,21 @@ class Repertoire:
         from ribs.schedulers import Scheduler
 
         n = initial.shape[1]
-        grid = {
-            "solution_dim": n,
-            "dims": self.dims,
-            "ranges": self.rep.ranges(),
-            "threshold_min": THRESHOLD_MIN,
-            "extra_fields": FIELDS,
-        }
+        grid = {"solution_dim": n, "dims": self.dims, "ranges": self.rep.ranges()}
         cma_mae = self.rep.algorithm == "cma_mae"
+        # The search's archive: thresholds start at 0 (a failed gait never enters) and
+        # move at alpha (CMA-MAE) or to the entering objective (alpha 1: MAP-Elites, one
+        # gait at a time). The result, each cell's best that stood, is a plain archive
+        # told only the gaits that stood: a soft threshold could let a worse gait replace
+        # a better one in it.
         rate = self.rep.learning_rate if cma_mae else 1.0
-        archive = GridArchive(**grid, learning_rate=rate, seed=seed)
-        result = GridArchive(**grid, learning_rate=1.0, seed=seed + 1) if cma_mae else archive
-        self._add(archive, result, initial / GENE_HI, first, 0)
+        archive = GridArchive(
+            **grid, learning_rate=rate, threshold_min=THRESHOLD_MIN, extra_fields=FIELDS,
+            seed=seed,
+        )  # fmt: skip
+        result = GridArchive(**grid, extra_fields=FIELDS, seed=seed + 1)
+        archive.add(initial / GENE_HI, first[:, 0], first[:, 3:], **self._fields(first, 0))
+        self._keep(result, initial / GENE_HI, first, 0)
         p, e_count = len(initial), len(x0)
         batches = [p // e_count + (e < p % e_count) for e in range(e_count)]
         if min(batches) < 1:
@@ -182,29 +186,29 @@ class Repertoire:
             else:
                 emitter = GaussianEmitter(archive, sigma=self.rep.sigma0, x0=start, **kw)
             emitters.append(emitter)
-        scheduler = Scheduler(archive, emitters, result_archive=result if cma_mae else None)
+        scheduler = Scheduler(archive, emitters, add_mode="batch" if cma_mae else "single")
         return archive, result, scheduler
 
     @staticmethod
-    def _add(archive, result, xs: np.ndarray, told: np.ndarray, generation: int) -> None:
-        fields = {
+    def _fields(told: np.ndarray, generation: int) -> dict:
+        return {
             "survival": told[:, 1],
             "power_w": told[:, 2],
-            "found": np.full(len(xs), generation, dtype=np.int64),
+            "found": np.full(len(told), generation, dtype=np.int64),
         }
-        archive.add(xs, told[:, 0], told[:, 3:], **fields)
-        if result is not archive:
-            result.add(xs, told[:, 0], told[:, 3:], **fields)
 
-    @staticmethod
-    def _tell(scheduler, told: np.ndarray, generation: int) -> None:
-        scheduler.tell(
-            told[:, 0],
-            told[:, 3:],
-            survival=told[:, 1],
-            power_w=told[:, 2],
-            found=np.full(len(told), generation, dtype=np.int64),
-        )
+    def _keep(self, result, xs: np.ndarray, told: np.ndarray, generation: int) -> None:
+        """Add the gaits that stood (objective > 0) to the result archive."""
+        stood = told[:, 0] > THRESHOLD_MIN
+        if stood.any():
+            fields = {k: v[stood] for k, v in self._fields(told, generation).items()}
+            result.add(xs[stood], told[stood, 0], told[stood, 3:], **fields)
+
+    def _tell(self, scheduler, result, genomes: np.ndarray, told: np.ndarray, g: int) -> None:
+        """Tell the scheduler generation ``g``; its gaits that stood join the result, as
+        the genomes evaluated (clipped)."""
+        scheduler.tell(told[:, 0], told[:, 3:], **self._fields(told, g))
+        self._keep(result, genomes.reshape(len(genomes), -1) / GENE_HI, told, g)
 
     def replay(self, state: QDState, asked: bool = False):
         """(archive, result archive, scheduler) rebuilt from ``state``'s told history.
@@ -221,7 +225,7 @@ class Repertoire:
         last = state.initial.reshape(len(state.initial), *shape)
         for g in range(1, len(history)):
             last = self._genomes(scheduler.ask(), shape)
-            self._tell(scheduler, history[g], g)
+            self._tell(scheduler, result, last, history[g], g)
         if asked:
             last = self._genomes(scheduler.ask(), shape)
         if not np.array_equal(last, state.population):
@@ -358,7 +362,7 @@ class Repertoire:
                     raise ValueError(
                         "the repertoire was told results of genomes it did not ask"
                     ) from None
-            self._tell(scheduler, told, g)
+            self._tell(scheduler, result, state.population, told, g)
         history = np.concatenate([state.history, told[None]])
         new = replace(
             state,
