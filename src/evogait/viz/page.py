@@ -209,6 +209,9 @@ FIGURE_STEMS = (
     "path",
     "distance_abs",
     "robustness",
+    "pareto",
+    "repertoire",
+    "qd_progress",
 )
 _GAIT_COPIES = ("best.json", "best_stage*.json", "stage*_best_so_far_gen*.json")
 
