@@ -43,7 +43,7 @@ SIGN = {"forward_speed": "+ forward", "turn_rate": "+ left", "lateral_speed": "+
 MAX_SLICES = 12
 """A 3-D grid gets one panel per cell of its third axis up to this many, else one panel
 of the maximum over the third axis."""
-MAX_LABELLED = 400
+MAX_LABELLED = 100
 """Grids of at most this many cells (per panel) label each filled cell with its
 coordinates."""
 COLOUR_MAP = "viridis"
