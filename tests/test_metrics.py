@@ -441,3 +441,27 @@ def test_speed_and_the_speed_fitness_by_hand():
     assert f == pytest.approx((0.1 - 0.02 - PENALTY) / 4.0)
     # Without extra: cycles x period is the play time (3 x 1 s here).
     assert metrics.play_time(make_traj(pos, time_s=t)) == 3.0
+
+
+def test_the_direction_of_the_straightness_by_hand():
+    """[fitness] direction: progress that way along the start heading less the drift across
+    it (issue 21's steering gaits); 'forward' is eq. 4.1 as the metrics computed it."""
+    from evogait.fitness import FitnessConfig, fitness_of
+
+    t = np.linspace(0.0, 2.0, 21)
+    traj = make_traj(path(list(-0.04 * t), list(0.01 * t)), time_s=t)  # back and left
+    m = metrics.compute_metrics(traj, Z_FALL, PENALTY)
+    m["play_s"] = 2.0
+    dx, dy = -0.08, 0.02
+    expected = {
+        "forward": dx - abs(dy),
+        "backward": -dx - abs(dy),
+        "left": dy - abs(dx),
+        "right": -dy - abs(dx),
+    }
+    for direction, d in expected.items():
+        cfg = FitnessConfig(direction=direction)
+        assert fitness_of(m, 0.0, cfg) == pytest.approx(d, abs=1e-12), direction
+        speed = FitnessConfig(direction=direction, distance="speed")
+        assert fitness_of(m, 0.0, speed) == pytest.approx(d / 2.0, abs=1e-12), direction
+    assert fitness_of(m, 0.0, FitnessConfig()) == m["straightness_m"]  # bit for bit

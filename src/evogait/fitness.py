@@ -20,6 +20,9 @@ DISTANCES = ("straightness", "euclidean", "speed")
 'speed' = fitness per unit time: (dx - |dy|) / T in m/s, T the gait time the rollout was
 to play (``[simulation] duration_s``, else cycles x period; see ``fitness_of``)."""
 
+DIRECTIONS = ("forward", "backward", "left", "right")
+"""Directions of travel the straightness D can reward (a steering gait's, issue 21)."""
+
 Weight = Annotated[float, Field(ge=0, le=MAX_WEIGHT)]
 
 
@@ -41,6 +44,20 @@ class FitnessConfig(Section):
     """Weight of the wrap-around jump of the gait in rad."""
     heading: Weight = 0.0
     """Weight of the absolute heading change in degrees (how far the walk turned)."""
+    direction: Literal[DIRECTIONS] = "forward"  # type: ignore[valid-type]
+    """Which way the straightness counts (along the start heading): 'forward' dx - |dy|
+    (eq. 4.1), 'backward' -dx - |dy|, 'left' dy - |dx|, 'right' -dy - |dx|."""
+
+
+def _straightness(metrics: dict, w: FitnessConfig) -> float:
+    """Progress in ``w.direction`` less the drift across it, in m."""
+    if w.direction == "forward":  # eq. 4.1 as the metrics computed it, bit for bit
+        return metrics["straightness_m"]
+    dx, dy = metrics["dx_m"], metrics["dy_m"]
+    if dx is None or dy is None:
+        return float("nan")
+    along, across = {"backward": (-dx, dy), "left": (dy, dx), "right": (-dy, dx)}[w.direction]
+    return along - abs(across)
 
 
 def fitness_of(metrics: dict, continuity_rad: float, w: FitnessConfig) -> float:
@@ -48,7 +65,8 @@ def fitness_of(metrics: dict, continuity_rad: float, w: FitnessConfig) -> float:
 
     F = D - w_fall * fall_penalty - w_abs * ABS - w_zmp * zmp_error - w_energy * energy
         - w_cont * cycle_continuity - w_heading * |heading change in deg|, with
-        D = dx - |dy| (eq. 4.1) or the distance (2.4).
+        D = dx - |dy| (eq. 4.1; along ``w.direction``, e.g. -dx - |dy| backward) or the
+        distance (2.4).
 
     With ``w.distance == 'speed'`` every accumulated term is divided by the play time T
     (``metrics['play_s']``: ``[simulation] duration_s``, else cycles x period):
@@ -71,7 +89,7 @@ def fitness_of(metrics: dict, continuity_rad: float, w: FitnessConfig) -> float:
     """
     if metrics["unstable"]:
         return float("-inf")
-    d = metrics["distance_m"] if w.distance == "euclidean" else metrics["straightness_m"]
+    d = metrics["distance_m"] if w.distance == "euclidean" else _straightness(metrics, w)
     f = d - w.fall * metrics["fall_penalty_m"] - w.abs * metrics["abs_m"]
     f -= w.energy * metrics["energy_j"]
     if w.distance == "speed":

@@ -530,7 +530,8 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     than its start gait's. One without
     ``period`` (before the period gene) gets a fixed period and the oscillator defaults,
     which a matrix run never reads; one without ``keep_start`` never evaluated its start
-    gait (``OLD_KEEP_START``). A ``[fitness]`` without ``heading`` weighs it 0; an
+    gait (``OLD_KEEP_START``). A ``[fitness]`` without ``heading`` weighs it 0, and one
+    without ``direction`` rewards walking forward; an
     ``[evaluation]`` without ``device`` (before the warp backend) gets none.
     The run's digest stays that of the file as written (``rundir.config_sha256`` of the
     raw mapping).
@@ -580,7 +581,10 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     fit = out.get("fitness")
     if isinstance(fit, Mapping) and "heading" not in fit:
         # Runs before the heading weight did not weigh the heading.
-        out["fitness"] = {**fit, "heading": 0.0}
+        out["fitness"] = fit = {**fit, "heading": 0.0}
+    if isinstance(fit, Mapping) and "direction" not in fit:
+        # Runs before the direction rewarded walking forward.
+        out["fitness"] = {**fit, "direction": "forward"}
     ranges = out.get("randomise")
     if isinstance(ranges, Mapping):
         out["randomise"] = {**{k: list(v) for k, v in ADDED_RANGES.items()}, **ranges}
