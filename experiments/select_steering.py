@@ -24,12 +24,18 @@ where none does, the one that survives most, then comes nearest to the bar (its
 
 Run from the repository root after the repertoire run (about 5 minutes on 2 cores):
   python experiments/select_steering.py runs/repertoire --out runs/steering
+
+``--candidate TARGET=GAIT_FILE`` (repeatable) validates gait files instead of the archive's
+cells for that target, the same way (the refined gaits of experiments/refine_*.toml):
+  python experiments/select_steering.py runs/repertoire --out runs/steering_refined \
+      --candidate backward=runs/refine_backward/best.json
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -41,7 +47,7 @@ from evogait.evolve.checkpoint import list_checkpoints, load_checkpoint
 from evogait.evolve.problem import make_run_problem, start_gait
 from evogait.evolve.restore import check_checkpoint
 from evogait.evolve.rundir import read_config
-from evogait.gait import gait_to_dict
+from evogait.gait import gait_to_dict, load_gait
 from evogait.robust.config import RandomiseConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,7 +91,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--candidates", type=int, default=6)
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--candidate", action="append", default=[], metavar="TARGET=FILE")
+    parser.add_argument("--targets", default=",".join(TARGETS), help="comma-separated")
     args = parser.parse_args(argv)
+    files: dict[str, list[str]] = {}
+    for pair in args.candidate:
+        target, _, file = pair.partition("=")
+        if target not in TARGETS or not file:
+            sys.exit(f"--candidate: TARGET=FILE with TARGET one of {TARGETS}, got {pair!r}")
+        files.setdefault(target, []).append(file)
     cfg, _ = read_config(args.run)
     template = start_gait(cfg)
     path = list_checkpoints(args.run)[-1]
@@ -100,19 +114,25 @@ def main(argv: list[str] | None = None) -> int:
         ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT
     ).stdout.strip()
     args.out.mkdir(parents=True, exist_ok=True)
-    for target in TARGETS:
-        rows = ranked(target, arrays["measures"])[: args.candidates]
+    chosen = [t for t in args.targets.split(",") if t]
+    if not set(chosen) <= set(TARGETS):
+        sys.exit(f"--targets: from {TARGETS}, got {args.targets!r}")
+    for target in files or chosen:
+        rows = [] if files else list(ranked(target, arrays["measures"])[: args.candidates])
         gaits = {target: stock[target]}
         for r in rows:
             gaits[f"cell{int(arrays['cells'][r])}"] = problem.decode(arrays["elites"][r][None])
+        for k, file in enumerate(files.get(target, [])):
+            gaits[f"file{k}"] = load_gait(file)
         print(f"{target}: {len(rows)} candidates, {args.trials} variants each", flush=True)
         measured = steering.measure(
             gaits, args.trials, MASS_KG, DURATION_S, RandomiseConfig(), SEED,
             num_workers=args.workers,
         )  # fmt: skip
         scored = []
-        for r in rows:
-            name = f"cell{int(arrays['cells'][r])}"
+        names = [f"cell{int(arrays['cells'][r])}" for r in rows]
+        names += [f"file{k}" for k in range(len(files.get(target, [])))]
+        for r, name in zip(rows + [None] * (len(names) - len(rows)), names, strict=True):
             bar = steering.bar_check(name, target, measured)
             scored.append(
                 (
@@ -131,9 +151,12 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  no cell of the archive is a {target} candidate", flush=True)
             continue
         *_, r, name, bar = min(scored, key=lambda s: s[:4])
-        meta = {
-            "selection": {
-                "script": "experiments/select_steering.py",
+        if r is None:  # a gait file: where it came from is in its own meta
+            k = int(name[len("file") :])
+            meta_of = json.loads(Path(files[target][k]).read_text()).get("meta", {})
+            origin = {"file": files[target][k], "file_meta": meta_of}
+        else:
+            origin = {
                 "run": cfg.name,
                 "checkpoint": path.name,
                 "generation": state["generation"],
@@ -146,6 +169,23 @@ def main(argv: list[str] | None = None) -> int:
                     "survival": float(arrays["survival"][r]),
                     "power_w": float(arrays["power_w"][r]),
                 },
+            }
+        commands = [
+            "evogait import tests/data/stock_typea/typea_loops.mtn --pages ... "
+            "--out runs/stock/<loop>.json (the seeds; experiments/repertoire.toml)",
+            "evogait evolve experiments/repertoire.toml --out runs/repertoire",
+            "python experiments/select_steering.py runs/repertoire --out runs/steering",
+        ]
+        if r is None:  # how the file was made is in selection.file_meta
+            commands += [
+                f"(the candidate {files[target][k]}, made as its meta says)",
+                "python experiments/select_steering.py runs/repertoire --out "
+                f"{args.out} --candidate {target}={files[target][k]}",
+            ]
+        meta = {
+            "selection": {
+                "script": "experiments/select_steering.py",
+                **origin,
                 "nominal_30s": measured[name]["nominal"],
                 "validation": {
                     "trials": args.trials,
@@ -155,17 +195,12 @@ def main(argv: list[str] | None = None) -> int:
                 "stock_validation": measured[target]["variants"],
                 "bar": bar,
                 "bar_met": bar["passed"],
-                "candidates": len(rows),
+                "candidates": len(scored),
             },
             "made_by": {
                 "optimiser": "repertoire (pyribs CMA-MAE), representation 'oscillator' "
                 "(asymmetric, 4 harmonics, shoulder pitch and hip yaw driven), period evolved",
-                "commands": [
-                    "evogait import tests/data/stock_typea/typea_loops.mtn --pages ... "
-                    "--out runs/stock/<loop>.json (the seeds; experiments/repertoire.toml)",
-                    "evogait evolve experiments/repertoire.toml --out runs/repertoire",
-                    "python experiments/select_steering.py runs/repertoire --out runs/steering",
-                ],
+                "commands": commands,
                 "commit_of_the_code": commit,
                 "seed": cfg.seed,
                 "config": cfg.model_dump(mode="json"),

@@ -44,26 +44,13 @@ from evogait import units
 from evogait.evolve.problem import gait_of, hold_in_ticks
 from evogait.evolve.timebase import GENE_HI, TimeBase
 from evogait.gait import Gait, MatrixGait
+from evogait.gait.mirror import mirror_sign
 
 SAMPLES = 64
 """Columns of the decoded matrix gait: a 2-harmonic joint curve to within 0.2 % of its
 amplitude under linear interpolation."""
 MAX_HARMONICS = 4
 """Most harmonics per joint a config may ask for."""
-
-
-def mirror_sign(spec, right: int, left: int) -> float:
-    """+1 or -1: the left joint's value change that mirrors a right joint's rise.
-
-    Reflection in the sagittal (x-z) plane maps a rotation about axis (ax, ay, az) onto
-    one about (-ax, ay, -az); the sign is that axis dotted with the left joint's axis.
-    """
-    ar = np.array(spec.joint_axes[spec.servo_ids.index(right)], dtype=float)
-    al = np.array(spec.joint_axes[spec.servo_ids.index(left)], dtype=float)
-    dot = float(np.dot(ar * np.array([-1.0, 1.0, -1.0]), al))
-    if abs(abs(dot) - 1.0) > 1e-9:
-        raise ValueError(f"servos {right} and {left} do not turn about mirrored axes")
-    return float(np.sign(dot))
 
 
 def joint_groups(gait: Gait, symmetric: bool) -> tuple[tuple[int, int | None, float], ...]:

@@ -3,7 +3,8 @@
 ``GAITS`` maps each representation's ``name`` to its class; ``BUILTIN_GAITS`` maps
 built-in gait names to factories ("original", the thesis' start gait; "robust", the
 robust-evolved 1.7 kg gait of issue 11; "fast", the fast walk of issue 13; "ready",
-standing still in the walk-ready pose);
+standing still in the walk-ready pose; "backward", "turn-left", "turn-right",
+"side-left", "side-right", the steering gaits of issue 21 from a repertoire);
 ``load_gait`` resolves either a built-in name or a gait-file path.
 """
 
@@ -85,11 +86,26 @@ def ready_gait() -> Gait:
     )
 
 
+STEERING_GAITS = ("backward", "turn-left", "turn-right", "side-left", "side-right")
+"""The steering built-ins of issue 21, each chosen from a repertoire run at 1.7 kg by
+``experiments/select_steering.py`` (``meta.selection``: cell, archive values, nominal and
+validation numbers; ``meta.made_by``: commands, config, seed, commit), the cells a stock
+Robotis motion file has beside its forward walk; data/<name>.json in this package."""
+
+
+def steering_gait(name: str) -> Gait:
+    """The steering built-in ``name`` (one of ``STEERING_GAITS``)."""
+    if name not in STEERING_GAITS:
+        raise GaitFileError(f"{short_repr(name, 40)}: not a steering gait {STEERING_GAITS}")
+    return _packaged(f"data/{name}.json")
+
+
 BUILTIN_GAITS: dict[str, Callable[[], Gait]] = {
     "original": original_gait,
     "robust": robust_gait,
     "fast": fast_gait,
     "ready": ready_gait,
+    **{name: (lambda n=name: steering_gait(n)) for name in STEERING_GAITS},
 }
 
 
@@ -120,6 +136,7 @@ def load_gait(spec: str | os.PathLike[str]) -> Gait:
 __all__ = [
     "BUILTIN_GAITS",
     "GAITS",
+    "STEERING_GAITS",
     "ORIGINAL_SECONDS_PER_PHASE",
     "FourierGait",
     "Gait",
@@ -134,4 +151,5 @@ __all__ = [
     "original_gait",
     "save_gait",
     "servo_range_problem",
+    "steering_gait",
 ]
