@@ -8,11 +8,12 @@ from tiny_run import TINY, assert_same_run, interrupt_after_generation_1
 
 from evogait.evolve.checkpoint import find_latest, load_checkpoint
 from evogait.evolve.config import parse_config
-from evogait.evolve.oscillator import SAMPLES, Oscillator, joint_groups, mirror_sign
+from evogait.evolve.oscillator import SAMPLES, Oscillator, joint_groups
 from evogait.evolve.problem import make_run_problem
 from evogait.evolve.runner import create_run, run_evolution
 from evogait.evolve.timebase import TimeBase
 from evogait.gait import load_gait_file, original_gait
+from evogait.gait.mirror import mirror_sign
 from evogait.robot import default_robot
 
 SPEC = default_robot()
