@@ -263,7 +263,8 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
             "model": {"servo": {}, "body": {}},  # before robot files: the plain robot
             "duration_s": None,  # before timed scenarios: its cycles
         },
-        "fitness": {**SECTIONED["fitness"], "heading": 0.0},  # before the heading weight
+        # before the heading weight and the direction
+        "fitness": {**SECTIONED["fitness"], "heading": 0.0, "direction": "forward"},
         "evaluation": {**SECTIONED["evaluation"], "device": None},  # before the warp backend
     } | {name: section().model_dump(mode="json") for name, section in C.OFF_SECTIONS.items()}
     assert parse_config(C.migrate_config(flat)).simulation.servo == "formula"
