@@ -34,6 +34,7 @@ emulator took the reading and the bytes it sent) answer from the child's state.
 from __future__ import annotations
 
 import contextlib
+import gc
 import math
 import multiprocessing
 import os
@@ -260,6 +261,11 @@ class AX12Bus:
         return self._conn.recv()
 
     def _child(self, conn: Any) -> None:
+        # A forked child inherits the whole heap of the test process (late in a full run,
+        # millions of objects): a full garbage collection here would walk all of it,
+        # copying its pages, and hold the bus silent for longer than a status packet's
+        # timeout. Frozen, the inherited objects are never collected in the child.
+        gc.freeze()
         os.close(self.slave)
         self._run(conn)
 

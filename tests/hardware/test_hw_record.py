@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from ax12_emulator import AX12Bus, interrupt_after_syncs
 from click.testing import CliRunner
-from hw_helpers import LATENCY, PRESENT, check_every_command_was_safe, small_gait
+from hw_helpers import PRESENT, check_every_command_was_safe, small_gait
 
 from evogait.cli import cli, main
 from evogait.hardware.bus import Bus
@@ -21,6 +21,11 @@ from evogait.hardware.recording import RecordingError, load_recording
 from evogait.robot.bioloid_a.constants import GAIT_IDS, READY_POSE_TICKS
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
+
+LATENCY = ("--latency-ms", "255")
+"""The longest latency timer: 512 ms for a status packet, so a reading survives a busy
+CI machine not scheduling the emulated bus for a second (two tries); a failed full-suite
+run here saw 'servo 14 stopped answering' at 100 ms."""
 TAU_S = 0.03
 # How many samples fit between rows depends on the machine's speed and load (see
 # tests/hardware/sample_rate.py for the figures); these tests check what holds under any
