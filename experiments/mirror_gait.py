@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import argparse
 import json
-from importlib import resources
 from dataclasses import replace
+from importlib import resources
 from pathlib import Path
 
 from evogait.atomic import atomic_write_json
