@@ -175,7 +175,8 @@ def test_a_forged_archive_is_refused_in_one_line(finished, tmp_path, key, edit):
         ({"forward_speed": [0, "fast"]}, "forward_speed"),
         ({"cells": [1001, 2]}, "1..1000 cells"),
         ({"descriptors": ["speed"]}, "descriptors"),
-        ({"num_emitters": 7}, "smaller than repertoire.num_emitters"),
+        ({"num_emitters": 7, "algorithm": "map_elites"}, "fewer than 1 genome(s) each"),
+        ({"num_emitters": 4}, "fewer than 2 genome(s) each"),  # CMA-MAE: 2 each at least
         ({"min_survival": 0}, "min_survival"),
         ({"power_scale_w": float("nan")}, "power_scale_w"),
         ({"algorithm": "me"}, "algorithm"),

@@ -86,7 +86,11 @@ def test_state_round_trips_through_its_checkpoint_fields():
 
 @pytest.mark.parametrize("name", sorted(STRATEGIES))
 def test_every_registered_strategy_runs_a_generation(name):
-    strategy = make_strategy(name, CFG)
+    # the repertoire's CMA-MAE emitters need 2 genomes each: 3 of the 6
+    cfg = CFG.model_copy(
+        update={"repertoire": CFG.repertoire.model_copy(update={"num_emitters": 3})}
+    )
+    strategy = make_strategy(name, cfg)
     state = strategy.init(strategy.initial_population(np.random.default_rng(0), BASE))
     for _ in range(2):
         state = _told(strategy, state)

@@ -339,10 +339,13 @@ class SearchConfig(Section):
 
     @model_validator(mode="after")
     def _check(self) -> SearchConfig:
-        if self.strategy == "repertoire" and self.population_size < self.repertoire.num_emitters:
+        rep = self.repertoire
+        least = 2 if rep.algorithm == "cma_mae" else 1  # CMA-ES updates from >= 2 samples
+        if self.strategy == "repertoire" and self.population_size < least * rep.num_emitters:
             raise ValueError(
-                f"population_size ({self.population_size}) is smaller than "
-                f"repertoire.num_emitters ({self.repertoire.num_emitters})"
+                f"population_size ({self.population_size}) gives the "
+                f"repertoire.num_emitters ({rep.num_emitters}) fewer than {least} genome(s) "
+                "each a generation"
             )
         ga = self.strategy == "thesis_ga"  # the GA's operators decide nothing for CMA-ES
         if ga and self.num_elites >= self.population_size:

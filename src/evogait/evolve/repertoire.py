@@ -170,7 +170,7 @@ class Repertoire:
         self._keep(result, initial / GENE_HI, first, 0)
         p, e_count = len(initial), len(x0)
         batches = [p // e_count + (e < p % e_count) for e in range(e_count)]
-        if min(batches) < 1:
+        if min(batches) < (2 if cma_mae else 1):  # pyribs' CMA-ES needs 2 to update
             raise ValueError(f"{e_count} emitters cannot share {p} genomes a generation")
         emitters = []
         # No bounds for pyribs: its CMA-ES resamples until every gene is inside them, which
