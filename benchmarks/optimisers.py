@@ -1,6 +1,6 @@
 """Optimiser benchmark: the thesis GA vs CMA-ES (vs NSGA-II) at equal evaluation budgets.
 
-Every registered strategy (``evogait.evolve.STRATEGIES``) runs every task of
+Every registered optimiser (``evogait.evolve.STRATEGIES`` but the repertoire) runs every task of
 ``experiments/optimisers/<task>.toml`` with the same population and generations, over
 ``--seeds`` seeds (0..N-1). Per task it prints one row per strategy: evaluations per
 run (from the logs' ``num_evals``), the best fitness so far at the task's common budget
@@ -67,6 +67,10 @@ from evogait.errors import EvogaitError, InputError
 from evogait.evolve import STRATEGIES
 from evogait.evolve.config import ConfigError, RunConfig, parse_config
 from evogait.evolve.rundir import LOG, load_run_config, read_rows
+
+OPTIMISERS = tuple(name for name in STRATEGIES if name != "repertoire")
+"""The strategies this benchmark compares: the repertoire fills a grid of behaviours
+(quality diversity, its own objective), so it is no optimiser of a task's one fitness."""
 
 TASKS_DIR = Path(__file__).resolve().parents[1] / "experiments" / "optimisers"
 TASKS = ("thesis_058", "thesis_17", "fast_scratch", "fast_original")
@@ -497,7 +501,13 @@ def main(argv: list[str] | None = None) -> int:
         for task in tasks:
             if task not in TASKS:
                 raise InputError(f"--tasks: unknown task {task!r}; tasks: {', '.join(TASKS)}")
-        strategies = sorted(_names(args.strategies, list(STRATEGIES)), key=_order)
+        strategies = sorted(_names(args.strategies, list(OPTIMISERS)), key=_order)
+        for strategy in strategies:
+            if strategy in STRATEGIES and strategy not in OPTIMISERS:
+                raise InputError(
+                    f"--strategies: {strategy!r} is not an optimiser of one fitness "
+                    f"(compared here: {', '.join(OPTIMISERS)})"
+                )
         targets = parse_targets(args.target, tasks)
         return _benchmark(args, out, tasks, strategies, targets)
     except EvogaitError as exc:

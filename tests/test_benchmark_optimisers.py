@@ -146,7 +146,7 @@ def test_task_configs(task):
     else:
         assert cfg.search.population_size == 100 and cfg.stages[0].generations == 100
     args = bench.build_args(TINY)
-    for strategy in STRATEGIES:
+    for strategy in bench.OPTIMISERS:
         try:
             cfg = bench.run_config(task, strategy, 3, args)
         except ConfigError as exc:
