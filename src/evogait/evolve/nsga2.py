@@ -393,35 +393,12 @@ def load_front(run_dir: str | Path, *, allow_pickle: bool = False) -> dict[str, 
       the whole last generation. Raises FrontError (one line) for a missing directory,
       a run of another strategy, or a run without an NSGA-II checkpoint yet.
     """
-    from evogait.evolve.checkpoint import CheckpointError, latest_intact
-    from evogait.evolve.problem import make_run_problem, start_gait
-    from evogait.evolve.restore import check_checkpoint
-    from evogait.evolve.rundir import RunDirError, read_config
-    from evogait.gait import GaitFileError
+    from evogait.evolve.problem import make_run_problem
+    from evogait.evolve.restore import newest_checked
 
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise FrontError(f"{run_dir}: no such run directory")
-    try:
-        cfg, sha = read_config(run_dir)
-        if cfg.search.strategy != NSGA2.name:
-            raise FrontError(
-                f"{run_dir}: strategy {cfg.search.strategy!r} has no Pareto front "
-                "(only strategy 'nsga2' runs have one)"
-            )
-        found = latest_intact(run_dir, sha, allow_pickle=allow_pickle, warn_fn=lambda _: None)
-        template = start_gait(cfg)
-        if found is not None:  # one the run reached, every array checked
-            check_checkpoint(found[1], cfg, template, str(found[0]))
-    except (RunDirError, CheckpointError, GaitFileError) as exc:
-        raise FrontError(str(exc)) from None
-    if found is None:
-        raise FrontError(f"{run_dir}: no checkpoint yet (no generation has finished)")
-    path, data = found
-    try:
-        state = NSGAState.from_dict(data)
-    except (KeyError, ValueError) as exc:
-        raise FrontError(f"{path}: {exc}") from None
+    cfg, template, path, data, state = newest_checked(
+        run_dir, NSGA2.name, "Pareto front", FrontError, allow_pickle
+    )
     if int(data["stage"]) >= len(cfg.stages) or len(state.objectives[0]) != len(
         cfg.search.nsga2.objectives
     ):

@@ -95,4 +95,54 @@ def _why_not(state: dict, cfg: Any, template: Any) -> str | None:
     return None
 
 
-__all__ = ["check_arrays", "check_checkpoint"]
+def newest_checked(run_dir, strategy: str, what: str, error: type[Exception],
+                   allow_pickle: bool = False):  # fmt: skip
+    """The newest checkpoint of a ``strategy`` run that the run reached, for readers of a
+    run directory (``evogait front``, ``evogait repertoire``).
+
+    Args:
+      run_dir: the run directory.
+      strategy: the strategy whose runs have ``what`` (e.g. 'nsga2').
+      what: what the reader shows, for the message (e.g. 'Pareto front').
+      error: the reader's one-line error class, raised for a missing directory, a run of
+        another strategy, no checkpoint yet, or a damaged checkpoint or one the run did
+        not reach.
+      allow_pickle: also read a legacy pickle checkpoint (trusted files only).
+
+    Returns:
+      (config, start gait, checkpoint path, state dict, the strategy's state).
+    """
+    from pathlib import Path
+
+    from evogait.evolve import make_strategy
+    from evogait.evolve.checkpoint import latest_intact
+    from evogait.evolve.problem import start_gait
+    from evogait.evolve.rundir import RunDirError, read_config
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise error(f"{run_dir}: no such run directory")
+    try:
+        cfg, sha = read_config(run_dir)
+        if cfg.search.strategy != strategy:
+            raise error(
+                f"{run_dir}: strategy {cfg.search.strategy!r} has no {what} "
+                f"(only strategy '{strategy}' runs have one)"
+            )
+        found = latest_intact(run_dir, sha, allow_pickle=allow_pickle, warn_fn=lambda _: None)
+        template = start_gait(cfg)
+        if found is not None:  # one the run reached, every array checked
+            check_checkpoint(found[1], cfg, template, str(found[0]))
+    except (RunDirError, CheckpointError, GaitFileError) as exc:
+        raise error(str(exc)) from None
+    if found is None:
+        raise error(f"{run_dir}: no checkpoint yet (no generation has finished)")
+    path, data = found
+    try:
+        state = make_strategy(strategy, cfg.search).state_class.from_dict(data)
+    except (KeyError, ValueError) as exc:
+        raise error(f"{path}: {exc}") from None
+    return cfg, template, path, data, state
+
+
+__all__ = ["check_arrays", "check_checkpoint", "newest_checked"]

@@ -241,35 +241,11 @@ def load_archive(run_dir: str | Path, *, allow_pickle: bool = False) -> Archive:
       for a missing directory, a run of another strategy, a run without a checkpoint
       yet, or a checkpoint that is damaged or not one the run reached.
     """
-    from evogait.evolve.checkpoint import CheckpointError, latest_intact
-    from evogait.evolve.problem import start_gait
-    from evogait.evolve.restore import check_checkpoint
-    from evogait.evolve.rundir import RunDirError, read_config
-    from evogait.evolve.state import QDState
-    from evogait.gait import GaitFileError
+    from evogait.evolve.restore import newest_checked
 
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise RunReadError(f"{run_dir}: no such run directory")
-    try:
-        cfg, sha = read_config(run_dir)
-        if cfg.search.strategy != "repertoire":
-            raise RunReadError(
-                f"{run_dir}: strategy {cfg.search.strategy!r} has no repertoire "
-                "(only strategy 'repertoire' runs have one)"
-            )
-        found = latest_intact(run_dir, sha, allow_pickle=allow_pickle, warn_fn=lambda _: None)
-        if found is not None:  # one the run reached, every array checked
-            check_checkpoint(found[1], cfg, start_gait(cfg), str(found[0]))
-    except (RunDirError, CheckpointError, GaitFileError) as exc:
-        raise RunReadError(str(exc)) from None
-    if found is None:
-        raise RunReadError(f"{run_dir}: no checkpoint yet (no generation has finished)")
-    path, data = found
-    try:
-        state = QDState.from_dict(data)
-    except (KeyError, ValueError) as exc:
-        raise RunReadError(f"{path}: {exc}") from None
+    cfg, _, path, data, state = newest_checked(
+        run_dir, "repertoire", "repertoire", RunReadError, allow_pickle
+    )
     stage = int(data["stage"])
     return Archive(
         axes_of(cfg.search.repertoire),
