@@ -1,9 +1,10 @@
 """Choose issue 23's fast walk from the last generations of a field search.
 
-CMA-ES's ``best.json`` is the best of one generation on that generation's K variants, and
-with ``keep_start`` the kept start's score is not redrawn with them, so a run can end
-"best: the start" while its population walks faster (experiments/fast_field_speed.toml
-did). This validates the candidates instead: every member of the generations the run's
+CMA-ES's ``best.json`` is the best of one generation on that generation's K variants: K =
+8 draws decide it, and until 2026-12-24 a kept start (``keep_start``) kept its generation-0
+score, so experiments/fast_field_speed.toml ended "best: the start" while its population
+walked faster (a robust run now scores the start on every generation's variants). This
+validates the candidates instead: every member of the generations the run's
 checkpoints keep is played for 20 s at 1.7 kg on 16 variants of the field ranges (seed 1;
 the robustness table uses seed 0, so the choice is not scored on its own test), open
 loop, and the one that survives most, then has the highest median speed, is written as

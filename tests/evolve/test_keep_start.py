@@ -141,16 +141,35 @@ def test_cmaes_and_nsga2_keep_the_start_as_their_best_and_resume_exactly(tmp_pat
     assert_same_run(ref, run)
 
 
-def test_a_robust_run_scores_its_start_on_the_generations_variants(tmp_path):
-    cfg = cfg_with(robust={"trials": 2}, stages=[{"mass_kg": 0.58, "generations": 2}])
+def test_a_robust_run_scores_its_start_on_every_generations_variants(tmp_path):
+    cfg = cfg_with(robust={"trials": 2}, stages=[{"mass_kg": 0.58, "generations": 3}])
     run = create_run(cfg, tmp_path / "run")
     run_evolution(run)
     rows = rows_of(run)
-    start, metrics = score(cfg, start_gait(cfg), 0.58, (cfg.seed, 0, 0))
-    assert rows[0]["start_fitness"] == start and rows[0]["evaluations"] == 9 * 2
-    assert start != score(cfg, start_gait(cfg), 0.58)[0]  # not the nominal robot's
-    assert load_checkpoint(find_latest(run))["start"]["metrics"] == metrics
-    assert rows[-1]["best_fitness"] >= start
+    scores = [score(cfg, start_gait(cfg), 0.58, (cfg.seed, 0, g)) for g in range(3)]
+    # Each generation's own variants, as the elites are scored again on them.
+    assert [r["start_fitness"] for r in rows] == [f for f, _ in scores]
+    assert len({f for f, _ in scores}) == 3  # three draws, three different scores
+    assert scores[0][0] != score(cfg, start_gait(cfg), 0.58)[0]  # not the nominal robot's
+    assert [r["evaluations"] for r in rows] == [9 * 2] * 3  # 8 members and the start
+    assert load_checkpoint(find_latest(run))["start"]["metrics"] == scores[-1][1]
+    for r, (f, _) in zip(rows, scores, strict=True):  # the best of its own generation
+        assert r["best_fitness"] >= f and r["best_is_start"] == (r["best_fitness"] == f)
+    line = start_line(rows)
+    assert f"{scores[0][0]:+.4f} at generation 0, {scores[2][0]:+.4f} at generation 2" in line
+
+
+@pytest.mark.parametrize("stop", [(1, 0), (1, 1)])
+def test_a_robust_keep_start_run_resumes_exactly(tmp_path, stop):
+    cfg = cfg_with(robust={"trials": 2}, stages=[{"mass_kg": 0.58, "generations": 3}], **LOSSY)
+    ref = create_run(cfg, tmp_path / "ref")
+    run_evolution(ref)
+    assert all(r["best_is_start"] for r in rows_of(ref))  # the lossy genome: the start leads
+    run = create_run(cfg, tmp_path / "run")
+    with pytest.raises(KeyboardInterrupt):
+        run_evolution(run, progress_fn=stop_at(*stop))
+    run_evolution(run, execution={"workers": 2})
+    assert_same_run(ref, run)
 
 
 def test_off_it_is_the_thesis_ga_unchanged(tmp_path):

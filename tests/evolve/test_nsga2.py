@@ -343,8 +343,8 @@ def test_a_robust_nsga2_run_scores_parents_and_children_on_the_same_variants(tmp
     run_evolution(run)
     rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
     # Generation 1 re-evaluates the 4 parents with the 4 children: 8 x 2 rollouts
-    # (generation 0: the 4 and the start gait, search.keep_start).
-    assert [(r["num_evals"], r["evaluations"]) for r in rows] == [(5, 10), (8, 16)]
+    # (and each generation the start gait, search.keep_start, on its variants).
+    assert [(r["num_evals"], r["evaluations"]) for r in rows] == [(5, 10), (9, 18)]
     state = load_checkpoint(find_latest(run))
     survival = state["strategy_state"]["objectives"][:, 1]
     rates = np.array([m["fall_rate"] for m in state["metrics"]])

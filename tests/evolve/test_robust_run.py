@@ -77,10 +77,10 @@ def test_the_log_counts_k_rollouts_per_individual(tmp_path):
     run_evolution(run)
     rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
     # Elites are scored again on each generation's new variants: all 8, 3 rollouts each
-    # (and at generation 0 the start gait, search.keep_start).
+    # And the start gait (search.keep_start), on each generation's variants likewise.
     assert [(r["num_evals"], r["trials"], r["evaluations"]) for r in rows] == [
         (9, 3, 27),
-        (8, 3, 24),
+        (9, 3, 27),
     ]
     for r in rows:
         assert r["evals_per_s"] == pytest.approx(r["evaluations"] / r["wall_s"])

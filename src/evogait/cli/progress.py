@@ -121,7 +121,7 @@ def _best(row: dict) -> str:
     best = "n/a" if row["best_fitness"] is None else f"{row['best_fitness']:+.3f}"
     if row.get("best_is_start"):  # search.keep_start: no candidate beat the start gait yet
         best += " (start)"
-    if "start_fitness" in row:  # the stage's start gait, scored at its generation 0
+    if "start_fitness" in row:  # the stage's start gait (generation 0; robust: each)
         start = row["start_fitness"]
         best += "  start " + ("n/a" if start is None else f"{start:+.3f}")
     return best

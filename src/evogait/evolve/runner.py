@@ -14,16 +14,18 @@ same variants. The log then counts K rollouts per individual ('evaluations',
 'evals_per_s'). Stage bests keep the robust metrics they were selected by; reports
 re-simulate them on the nominal robot.
 
-With ``search.keep_start`` (every strategy), each stage's start gait is evaluated once,
-at the stage's generation 0, beside the generation (the same task and variants; it counts
-in that row's 'num_evals'): the first stage's is the start gait itself (``search.init``
-source 'gait'; its genome, sampled at ``num_timestamps``, is another gait), each later
-stage's the previous stage's best, at the new mass. Its score is logged
-('start_fitness' on the stage's generation-0 row), kept in every checkpoint of the
-stage ('start') and it stays the stage's best, an elite outside the population that
-does not breed, until a candidate scores higher: rows carry 'best_is_start' and their
-best_* fields are its, and the stage's best gait file is the start gait. So a stage
-never ends below its start.
+With ``search.keep_start`` (every strategy), each stage's start gait is evaluated beside
+the generation (the same task and variants; it counts in that row's 'num_evals'): once,
+at the stage's generation 0, in a nominal run; again at every generation in a robust
+run, whose variants change every generation (as the elites are, so that it is compared
+with the generation on the generation's variants, not on a luckier or harder draw). The
+first stage's is the start gait itself (``search.init`` source 'gait'; its genome,
+sampled at ``num_timestamps``, is another gait), each later stage's the previous stage's
+best, at the new mass. Its score is logged ('start_fitness' on the rows that score it),
+kept in every checkpoint of the stage ('start', the latest score) and it stays the
+stage's best, an elite outside the population that does not breed, while it scores
+higher than every candidate: rows carry 'best_is_start' and their best_* fields are its,
+and the stage's best gait file is the start gait. So a stage never ends below its start.
 """
 
 from __future__ import annotations
@@ -256,7 +258,7 @@ def _row(cfg, s, g, state: GAState, diversity: float, new_metrics, wall_s,
     best_fit, best, is_start = _best_of(state, start)
     # Only keep_start runs carry these, so other runs' rows stay as they were.
     kept = {} if start is None else {"best_is_start": is_start}
-    if start is not None and g == 0:
+    if start is not None and (g == 0 or trials):  # a robust run scores it every generation
         kept["start_fitness"] = start["fitness"]
     return {
         "stage": s + 1,
@@ -396,7 +398,7 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
     strategy = make_strategy(search.strategy, search)
     spec = run_eval_spec(cfg, problem)
     ga_state = None if state is None else strategy.state_class.from_dict(state)
-    # A resumed stage's start was scored at its generation 0 (the checkpoint holds it).
+    # A resumed stage's start: its latest score is in the checkpoint (a robust run redraws it).
     start = None if state is None or g == 0 else state.get("start")
     start_gait = None if g == 0 else _stage_start(cfg, template, stage_bests, s)
     ev = cfg.evaluation
@@ -417,14 +419,15 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
             gen_spec = replace(spec, variant_key=(cfg.seed, s, g))
             fit, metrics = evaluate(gen_spec, genomes, cfg.stages[s].mass_kg)
             ga_state = strategy.tell(genomes, fit, metrics, ga_state)
-            if g == 0:  # the stage's start gait: one evaluation, the generation's task
+            if g == 0:  # the stage's start gait, scored with the generation's task
                 start_gait = _stage_start(cfg, template, stage_bests, s)
                 start = None
-                if start_gait is not None:
-                    start, start_metrics = _score_start(
-                        evaluate, gen_spec, start_gait, s, cfg.stages[s].mass_kg
-                    )
-                    metrics = [*metrics, start_metrics]
+            # A robust run scores it again on every generation's variants, as the elites.
+            if start_gait is not None and (g == 0 or cfg.robust.trials):
+                start, start_metrics = _score_start(
+                    evaluate, gen_spec, start_gait, s, cfg.stages[s].mass_kg
+                )
+                metrics = [*metrics, start_metrics]
             row = _row(cfg, s, g, ga_state, strategy.diversity(ga_state), metrics,
                        time.monotonic() - t0, start)  # fmt: skip
             row["worker_restarts"] = int(getattr(evaluate, "num_restarts", 0))

@@ -119,26 +119,30 @@ def _evaluations(cfg, rows: list[dict]) -> str:
 
 
 def start_line(rows: list[dict]) -> str:
-    """What each stage's start gait scored (``search.keep_start``), and whether it stayed
-    the stage's best; empty for a run that did not score its start."""
+    """What each stage's start gait scored (``search.keep_start``: at generation 0, and in
+    a robust run at its last generation too), and whether it stayed the stage's best;
+    empty for a run that did not score its start."""
     parts = []
     for r in rows:
         if r.get("generation") != 0 or "start_fitness" not in r:
             continue
         stage = r["stage"]
         last = [x for x in rows if x.get("stage") == stage][-1]
-        fit = r["start_fitness"]
         what = "the start gait" if stage == 1 else f"stage {stage - 1}'s best"
-        text = f"stage {stage} ({r['mass_kg']:.2f} kg): {what} scored "
-        text += "n/a (unstable)" if fit is None else f"{fit:+.4f}"
+        text = f"stage {stage} ({r['mass_kg']:.2f} kg): {what} scored {_score(r)}"
+        if last is not r and "start_fitness" in last:  # a robust run scores it every generation
+            text += f" at generation 0, {_score(last)} at generation {last['generation']}"
         if last.get("best_is_start"):
             text += f", still the best at generation {last['generation']}"
         parts.append(text)
     if not parts:
         return ""
-    return html.escape(
-        "Start gait, scored once per stage (search.keep_start): " + "; ".join(parts) + "."
-    )
+    return html.escape("Start gait (search.keep_start): " + "; ".join(parts) + ".")
+
+
+def _score(row: dict) -> str:
+    fit = row["start_fitness"]
+    return "n/a (unstable)" if fit is None else f"{fit:+.4f}"
 
 
 def build_report(
