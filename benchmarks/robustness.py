@@ -41,7 +41,11 @@ and helps neither `fast` nor the speeds.
 
 Run: python benchmarks/robustness.py [--trials 100] [--mass 1.7] [--seed 0]
          [--ranges default,field] [--cycles 5 | --duration 20] [--balance [on|both]]
-         [--json] [GAIT ...] [--gait NAME=SPEC ...]
+         [--json] [--plot DIR [--reference NAME]] [GAIT ...] [--gait NAME=SPEC ...]
+
+``--plot DIR`` also draws each row's median against its p10 speed, a panel per range set
+(``DIR/robustness_speeds.png`` and ``.svg``); ``--reference NAME`` draws issue 23's bars
+against that row (1.5x its median, its p10) and shades where a walk meets both.
 """
 
 from __future__ import annotations
@@ -58,6 +62,7 @@ from evogait.balance.config import balance_for
 from evogait.balance.law import GAIN_NAMES
 from evogait.errors import EvogaitError, InputError
 from evogait.gait import load_gait
+from evogait.outputs import check_output
 from evogait.robot.params import RobotParams, check_mass_kg
 from evogait.robust import RandomiseConfig, robustness
 from evogait.robust.config import resolve_ranges
@@ -252,6 +257,86 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+BAR_MEDIAN_FACTOR = 1.5
+"""Issue 23's median bar: at least this times the reference walk's median speed."""
+
+
+def plot(rows: list[dict], out_dir: str | Path, reference: str | None = None) -> list[Path]:
+    """``speeds_figure`` written as ``robustness_speeds.png`` and ``.svg`` in ``out_dir``.
+
+    Returns:
+      The two paths (PNG first).
+    """
+    import matplotlib.pyplot as plt
+
+    from evogait.viz.plots import save_figure
+
+    fig = speeds_figure(rows, reference)
+    paths = save_figure(fig, out_dir, "robustness_speeds")
+    plt.close(fig)
+    return paths
+
+
+def speeds_figure(rows: list[dict], reference: str | None = None):  # noqa: ANN201 - a Figure
+    """Each row's median against its p10 speed (cm/s), one panel per range set. With
+    ``reference`` (a row name), each panel also draws issue 23's bars against that gait's
+    open-loop row: 1.5x its median speed (a dashed vertical line) and its p10 (a dotted
+    horizontal one), and shades where a walk meets both."""
+    import matplotlib.pyplot as plt
+
+    sets = list(dict.fromkeys(r["ranges"] for r in rows))
+    names = list(dict.fromkeys(r["gait"] for r in rows))
+    colour = {n: f"C{i % 10}" for i, n in enumerate(names)}
+    shown = [
+        r for r in rows if r["speed_median_m_s"] is not None and r["speed_p10_m_s"] is not None
+    ]
+    xs = [r["speed_median_m_s"] * 100 for r in shown] or [0.0]
+    ys = [r["speed_p10_m_s"] * 100 for r in shown] or [0.0]
+    fig, axes = plt.subplots(
+        1, len(sets), figsize=(5.2 * len(sets), 4.4), sharex=True, sharey=True,
+        layout="constrained", squeeze=False,
+    )  # fmt: skip
+    for ax, set_name in zip(axes[0], sets, strict=True):
+        here = [r for r in shown if r["ranges"] == set_name]
+        ref = next((r for r in here if r["gait"] == reference and not r["balance"]), None)
+        x_hi, y_hi = max(xs) * 1.15 + 0.5, max(ys) * 1.15 + 0.5
+        if ref is not None:
+            x_bar = BAR_MEDIAN_FACTOR * ref["speed_median_m_s"] * 100
+            y_bar = ref["speed_p10_m_s"] * 100
+            x_hi, y_hi = max(x_hi, x_bar * 1.15), max(y_hi, y_bar + 2.0)
+            ax.axvline(x_bar, color="0.35", ls="--", lw=1,
+                       label=f"{BAR_MEDIAN_FACTOR:g}x {reference}'s median")  # fmt: skip
+            ax.axhline(y_bar, color="0.35", ls=":", lw=1, label=f"{reference}'s p10")
+            ax.fill_between([x_bar, x_hi], y_bar, y_hi, color="tab:green", alpha=0.1, lw=0,
+                            label="meets both")  # fmt: skip
+        for r in here:
+            x, y = r["speed_median_m_s"] * 100, r["speed_p10_m_s"] * 100
+            c = colour[r["gait"]]
+            bal = r.get("gains") is not None
+            label = f"{r['gait']}{' + balance' if bal else ''}"
+            ax.scatter([x], [y], s=46, zorder=3, marker="^" if bal else "o", label=label,
+                       edgecolors=c, facecolors="none" if bal else c)  # fmt: skip
+            ax.annotate(f"{r['survived']}/{r['trials']}", (x, y), xytext=(5, 4), fontsize=7,
+                        textcoords="offset points", color="0.3")  # fmt: skip
+        ax.set_xlim(min(0.0, min(xs) * 1.15), x_hi)
+        ax.set_ylim(min(0.0, min(ys) * 1.15 - 0.5), y_hi)
+        trials = here[0]["trials"] if here else "no"
+        ax.set_title(f"{set_name} ranges, {trials} trials")
+        ax.set_xlabel("median speed (cm/s)")
+        ax.grid(True, alpha=0.3)
+    axes[0][0].set_ylabel("10th-percentile speed (cm/s)")
+    handles, labels = {}, {}
+    for ax in axes[0]:  # one legend for the figure: every gait once, then the bars
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(lab, h)
+    labels = list(handles)
+    fig.legend([handles[k] for k in labels], labels, loc="outside right center", fontsize=8)
+    mass = rows[0]["mass_kg"] if rows else 0.0
+    fig.suptitle(f"Speeds over random variants at {mass:g} kg; by each point, the trials "
+                 "survived", fontsize=9, color="0.3")  # fmt: skip
+    return fig
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -282,6 +367,10 @@ def main() -> int:
     )
     ap.add_argument("--workers", type=int, default=None, help="threads (default: per core)")
     ap.add_argument("--json", action="store_true", help="print the rows as JSON")
+    ap.add_argument("--plot", metavar="DIR", help="also draw median against p10 speed in DIR")
+    ap.add_argument(
+        "--reference", metavar="NAME", help="with --plot: draw issue 23's bars against this row"
+    )
     args = ap.parse_args()
     try:
         try:
@@ -291,6 +380,12 @@ def main() -> int:
         if args.duration is not None and not 0 < args.duration <= 600:
             raise InputError(f"--duration: must be in (0, 600] s, got {args.duration:g}")
         gaits = named_gaits(args.gaits, args.gait)
+        if args.reference is not None and args.reference not in [n for n, _ in gaits]:
+            raise InputError(f"--reference: no row named {args.reference!r}")
+        if args.reference is not None and args.plot is None:
+            raise InputError("--reference: draws on the plot; give --plot DIR too")
+        if args.plot is not None:
+            check_output(args.plot, folder=True)
         sets = range_sets(args.ranges)
         rows = [
             row(spec, args, ranges, name=name, ranges_name=set_name, balance=bal)
@@ -303,6 +398,9 @@ def main() -> int:
         message = re.sub(r"`(\w+)`", lambda m: FLAGS.get(m[1], "--" + m[1]), str(exc))
         print(f"robustness.py: error: {message}", file=sys.stderr)
         return exc.exit_code
+    if args.plot is not None:
+        for path in plot(rows, args.plot, args.reference):
+            print(f"robustness.py: wrote {path}", file=sys.stderr)
     if args.json:
         print(json.dumps(rows, allow_nan=False))
     else:

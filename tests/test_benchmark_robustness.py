@@ -90,3 +90,56 @@ def test_balance_on_plays_the_gains_a_gait_file_carries(tmp_path):
     assert rows["own", False]["gains"] is None and rows["fast", False]["gains"] is None
     # The same gait, other gains: the nominal rollout differs.
     assert rows["own", True]["nominal"] != rows["fast", True]["nominal"]
+
+
+def _module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_robustness", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _row(gait, ranges, median, p10, gains=None):
+    return {"gait": gait, "ranges": ranges, "balance": gains is not None, "gains": gains,
+            "speed_median_m_s": median, "speed_p10_m_s": p10, "survived": 9, "trials": 10,
+            "mass_kg": 1.7}  # fmt: skip
+
+
+def test_the_speeds_figure_draws_each_row_and_the_bars_against_the_reference(tmp_path):
+    import matplotlib.pyplot as plt
+
+    bench = _module()
+    rows = [
+        _row("fast", "default", 0.112, 0.096), _row("stock", "default", 0.088, 0.074),
+        _row("fast", "field", 0.081, -0.011), _row("stock", "field", 0.085, 0.051),
+        _row("stock", "field", 0.082, 0.004, gains=[0.1] * 4),  # balance: not the reference
+    ]  # fmt: skip
+    fig = bench.speeds_figure(rows, "stock")
+    default, field = fig.axes[:2]
+    assert [ax.get_title() for ax in (default, field)] == [
+        "default ranges, 10 trials", "field ranges, 10 trials"
+    ]  # fmt: skip
+    points = [tuple(c.get_offsets()[0]) for c in field.collections if c.get_label() != "meets both"]
+    cm = [(0.081 * 100, -0.011 * 100), (0.085 * 100, 0.051 * 100), (0.082 * 100, 0.004 * 100)]
+    assert points == cm  # each row of the panel's ranges, in cm/s
+    vertical, horizontal = field.get_lines()  # 1.5 x the open-loop stock row; its p10
+    assert vertical.get_xdata()[0] == 1.5 * 0.085 * 100
+    assert horizontal.get_ydata()[0] == 0.051 * 100
+    assert default.get_lines()[0].get_xdata()[0] == 1.5 * 0.088 * 100
+    plt.close(fig)
+    png, svg = bench.plot(rows, tmp_path / "fig", "stock")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and svg.read_text().lstrip().startswith(
+        "<?xml"
+    )
+
+
+def test_reference_needs_plot_and_a_row_of_that_name():
+    for args, message in (
+        (("--reference", "fast", "--gait", "fast=fast"), "give --plot DIR too"),
+        (("--plot", "out", "--reference", "stock", "--gait", "fast=fast"), "no row named 'stock'"),
+    ):
+        proc = _run("--trials", "1", "--cycles", "1", *args)
+        assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+        assert message in proc.stderr and proc.stdout == ""
