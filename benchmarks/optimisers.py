@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import io
 import math
 import sys
 import time
@@ -62,7 +63,7 @@ from pathlib import Path
 
 import numpy as np
 
-from evogait.atomic import atomic_write_json
+from evogait.atomic import atomic_write_bytes, atomic_write_json
 from evogait.errors import EvogaitError, InputError
 from evogait.evolve import STRATEGIES
 from evogait.evolve.config import ConfigError, RunConfig, parse_config
@@ -429,7 +430,9 @@ def plot(summaries: dict[str, dict], path: Path) -> None:
     fig.suptitle("Optimiser benchmark: median and IQR over seeds", fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=path.suffix.lower()[1:] or "png", dpi=110)
+    atomic_write_bytes(path, buf.getvalue())
     plt.close(fig)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -145,3 +146,22 @@ def test_save_figure_writes_png_and_svg(tmp_path):
     img = np.asarray(Image.open(paths[0]).convert("L"), dtype=float)
     assert img.shape[0] > 300 and img.std() > 20
     assert paths[1].read_text().lstrip().startswith("<?xml")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.png", "g.svg"]  # no temp left
+
+
+def test_save_figure_replaces_a_figure_whole_or_not_at_all(tmp_path, monkeypatch):
+    """A figure that fails to render leaves the old file as it was (evogait.atomic)."""
+    fig = plots.plot_gaits([("o", original_gait())])
+    (png, _svg) = plots.save_figure(fig, tmp_path, "g")
+    before = png.read_bytes()
+
+    def broken(self, fname, **kw):  # noqa: ANN001 - as Figure.savefig: dies mid-file
+        half = b"\x89PNG half a file"
+        fname.write(half) if hasattr(fname, "write") else Path(fname).write_bytes(half)
+        raise RuntimeError("renderer died")
+
+    monkeypatch.setattr(type(fig), "savefig", broken)
+    with pytest.raises(RuntimeError, match="renderer died"):
+        plots.save_figure(fig, tmp_path, "g")
+    assert png.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.png", "g.svg"]

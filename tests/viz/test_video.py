@@ -77,6 +77,27 @@ def test_video_has_the_frames_size_and_shows_the_robot(rollout, tmp_path):
     assert np.abs(right[25] - right[13])[60:].mean() < 1.0
 
 
+def test_a_video_is_replaced_whole_or_not_at_all(rollout, tmp_path):
+    """Rendered into a temp file beside it and renamed when whole: an interrupted render
+    leaves the old video as it was and no partial or temp file."""
+    model, traj = rollout
+    clip = _short(video.clip_of(model, traj, "original"), 26)
+    path = tmp_path / "v.mp4"
+    video.write_video(path, [clip], fps=25, panel_size=(160, 120))
+    assert [p.name for p in tmp_path.iterdir()] == ["v.mp4"]  # no temp left
+    before = path.read_bytes()
+
+    def interrupt(task: str, done: int, total: int) -> None:
+        if done > 1:  # after the first frames went to ffmpeg
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        video.write_video(path, [_short(clip, 20)], fps=25, panel_size=(160, 120),
+                          progress_fn=interrupt)  # fmt: skip
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["v.mp4"]
+
+
 def test_clip_longer_than_another_sets_the_length(rollout):
     model, traj = rollout
     clip = video.clip_of(model, traj, "x")

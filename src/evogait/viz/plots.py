@@ -11,6 +11,7 @@ can read them back from the figure's lines.
 from __future__ import annotations
 
 import contextlib
+import io
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +27,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from evogait import units  # noqa: E402
+from evogait.atomic import atomic_write_bytes  # noqa: E402
 
 if TYPE_CHECKING:
     from evogait.gait import Gait
@@ -85,8 +87,10 @@ def save_figure(fig: Figure, out_dir: str | Path, stem: str) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{stem}.png", out / f"{stem}.svg"]
     with _style():
-        for p in paths:
-            fig.savefig(p)  # constrained layout already fits the legends
+        for p in paths:  # rendered in memory, then written whole (evogait.atomic)
+            buf = io.BytesIO()
+            fig.savefig(buf, format=p.suffix[1:])  # constrained layout fits the legends
+            atomic_write_bytes(p, buf.getvalue())
     return paths
 
 

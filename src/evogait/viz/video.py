@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import os
 import sys
+import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -232,13 +233,19 @@ def _write_here(
     num_frames = int(np.floor(duration * fps + 1e-9)) + 1
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    # ffmpeg writes a temp file beside it (its suffix names the format), renamed over
+    # `path` only when the video is whole: a kill mid-render leaves no partial video.
+    fd, tmp = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.name}.", suffix=f".tmp{path.suffix}"
+    )
+    os.close(fd)
     panels: list[_Panel] = []
     try:
         for c in clips:
             panels.append(_Panel(c, (w, h), azimuth, elevation, distance, shadows))
         index = [frame_indices(c, fps, num_frames) for c in clips]
         writer = imageio_ffmpeg.write_frames(
-            str(path),
+            tmp,
             (w * len(clips), h),
             fps=fps,
             codec="libx264",
@@ -264,7 +271,10 @@ def _write_here(
                     progress_fn("render video", k + 1, num_frames)
         finally:
             writer.close()
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
     finally:
+        Path(tmp).unlink(missing_ok=True)
         for p in panels:
             p.close()
     return {
