@@ -54,7 +54,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import io
 import math
 import sys
 import time
@@ -63,7 +62,7 @@ from pathlib import Path
 
 import numpy as np
 
-from evogait.atomic import atomic_write_bytes, atomic_write_json
+from evogait.atomic import atomic_write_json
 from evogait.errors import EvogaitError, InputError
 from evogait.evolve import STRATEGIES
 from evogait.evolve.config import ConfigError, RunConfig, parse_config
@@ -397,6 +396,8 @@ def plot(summaries: dict[str, dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from evogait.viz.plots import write_figure
+
     n = len(summaries)
     cols = min(n, 2)
     rows = math.ceil(n / cols)
@@ -430,9 +431,7 @@ def plot(summaries: dict[str, dict], path: Path) -> None:
     fig.suptitle("Optimiser benchmark: median and IQR over seeds", fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    buf = io.BytesIO()
-    fig.savefig(buf, format=path.suffix.lower()[1:] or "png", dpi=110)
-    atomic_write_bytes(path, buf.getvalue())
+    write_figure(fig, path)  # the house style's 110 dpi, written whole
     plt.close(fig)
 
 

@@ -7,7 +7,6 @@ status 2, as every command's.
 
 from __future__ import annotations
 
-import io
 import math
 from pathlib import Path
 
@@ -88,15 +87,10 @@ def front(
         from evogait.viz import deps
 
         deps.require(*deps.PLOT_MODULES)
-        from evogait.atomic import atomic_write_bytes
-        from evogait.viz import plots
         from evogait.viz.pareto import plot_front
+        from evogait.viz.plots import write_figure
 
-        fig = plot_front(doc, run_dir)
-        buf = io.BytesIO()
-        with plots._style():
-            fig.savefig(buf, format=Path(plot_path).suffix.lower()[1:])
-        click.echo(str(atomic_write_bytes(plot_path, buf.getvalue())))
+        click.echo(str(write_figure(plot_front(doc, run_dir), plot_path)))
 
 
 COMMANDS = (front,)

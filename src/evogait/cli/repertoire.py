@@ -155,10 +155,9 @@ def repertoire(
     if chosen is not None and export_path is not None:
         written["export"] = str(rep.export_cell(archive, chosen, export_path, requested))
     if plot_path is not None:
-        from evogait.atomic import atomic_write_bytes
+        from evogait.viz.plots import write_figure
 
-        data = rep.plot_to_bytes(rep.plot_archive(archive), Path(plot_path).suffix)
-        written["plot"] = str(atomic_write_bytes(plot_path, data))
+        written["plot"] = str(write_figure(rep.plot_archive(archive), plot_path))
     if as_json:
         doc = archive.document()
         if chosen is not None:

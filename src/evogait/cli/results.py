@@ -5,13 +5,11 @@ Progress goes to stderr; results (paths) to stdout.
 
 from __future__ import annotations
 
-import io
 import math
 from pathlib import Path
 
 import click
 
-from evogait.atomic import atomic_write_bytes
 from evogait.cli.common import Number, allow_pickle_option, cycles_option, mass_option
 from evogait.errors import InputError, SetupError
 from evogait.outputs import check_output
@@ -166,11 +164,7 @@ def plot(gait_spec: str, out_path: str | None, force: bool) -> None:
     deps.require(*deps.PLOT_MODULES)
     from evogait.viz import plots
 
-    fig = plots.plot_gaits([(Path(gait_spec).stem, gait)])
-    buf = io.BytesIO()
-    with plots._style():
-        fig.savefig(buf, format=path.suffix.lower()[1:])
-    atomic_write_bytes(path, buf.getvalue())  # whole or not at all
+    plots.write_figure(plots.plot_gaits([(Path(gait_spec).stem, gait)]), path)
     click.echo(str(path))
 
 

@@ -77,6 +77,23 @@ def _style() -> Iterator[None]:
         yield
 
 
+def figure_bytes(fig: Figure, suffix: str) -> bytes:
+    """``fig`` rendered in the house style as PNG, SVG or PDF bytes (``suffix`` '.png',
+    '.svg' or '.pdf'; none: PNG, as matplotlib's own default)."""
+    buf = io.BytesIO()
+    with _style():
+        fig.savefig(
+            buf, format=suffix.lower().lstrip(".") or "png"
+        )  # constrained layout fits legends
+    return buf.getvalue()
+
+
+def write_figure(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` to ``path`` (its suffix names the format), rendered in memory first and
+    then replaced whole (``evogait.atomic``): a crash leaves the old file or the new one."""
+    return atomic_write_bytes(path, figure_bytes(fig, Path(path).suffix))
+
+
 def save_figure(fig: Figure, out_dir: str | Path, stem: str) -> list[Path]:
     """Write ``fig`` as ``<stem>.png`` and ``<stem>.svg`` in ``out_dir``.
 
@@ -85,13 +102,7 @@ def save_figure(fig: Figure, out_dir: str | Path, stem: str) -> list[Path]:
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = [out / f"{stem}.png", out / f"{stem}.svg"]
-    with _style():
-        for p in paths:  # rendered in memory, then written whole (evogait.atomic)
-            buf = io.BytesIO()
-            fig.savefig(buf, format=p.suffix[1:])  # constrained layout fits the legends
-            atomic_write_bytes(p, buf.getvalue())
-    return paths
+    return [write_figure(fig, out / f"{stem}{suffix}") for suffix in (".png", ".svg")]
 
 
 # -- gait plots --------------------------------------------------------------------------

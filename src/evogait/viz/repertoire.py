@@ -501,18 +501,6 @@ def plot_archive(archive: Archive, title: str | None = None) -> Any:
     return fig
 
 
-def plot_to_bytes(fig: Any, suffix: str) -> bytes:
-    """A figure as PNG, SVG or PDF bytes (``suffix`` '.png', '.svg' or '.pdf')."""
-    import io
-
-    from evogait.viz.plots import _style
-
-    buf = io.BytesIO()
-    with _style():
-        fig.savefig(buf, format=suffix.lower().lstrip("."))
-    return buf.getvalue()
-
-
 # -- the report --------------------------------------------------------------------------
 
 
@@ -575,7 +563,6 @@ __all__ = [
     "load_archive",
     "nearest_cell",
     "plot_archive",
-    "plot_to_bytes",
     "report_section",
     "require_filled",
 ]
