@@ -30,21 +30,16 @@ from __future__ import annotations
 import importlib.util
 import json
 import sys
-import time
 from pathlib import Path
-
-import numpy as np
 
 from evogait.cli.common import OneLineArgumentParser, argparse_number
 from evogait.errors import EvogaitError, InputError
-from evogait.robot.params import RobotParams
 from evogait.robust import RandomiseConfig
 from evogait.robust.config import resolve_ranges
-from evogait.robust.robustness import robustness
 
 
 def _sibling(name: str):  # noqa: ANN202 - a module
-    """benchmarks/NAME.py as a module: the gait loading of benchmarks/robustness.py."""
+    """benchmarks/NAME.py as a module: the gait loading and rows of benchmarks/robustness.py."""
     spec = importlib.util.spec_from_file_location(
         f"_bench_{name}", Path(__file__).with_name(f"{name}.py")
     )
@@ -54,7 +49,6 @@ def _sibling(name: str):  # noqa: ANN202 - a module
 
 
 _bench = _sibling("robustness")
-HEADING_DEG = _bench.HEADING_DEG
 
 _DEFAULT = RandomiseConfig()
 _FIELD = resolve_ranges("field")
@@ -109,27 +103,16 @@ def chosen(text: str | None) -> list[str]:
 
 
 def measure(args) -> list[dict]:  # noqa: ANN001
-    rows = []
+    """benchmarks/robustness.py's row of every gait on every ablation's ranges (open loop),
+    with the row's ``without`` and its changes against the gait's full field row."""
+    args.cycles = None  # rollouts of --duration (robustness.py's cycles_for)
     names = chosen(args.only)
-    for label, spec in _bench.named_gaits(args.gaits, args.gait):
-        gait = _bench.load_any(spec)
-        base = RobotParams(mass_kg=args.mass, name=gait.robot)
-        cycles = max(1, round(args.duration / float(gait.period_s)))
-        for name in names:
-            t0 = time.monotonic()
-            r = robustness(gait, args.trials, base, ranges_for(name), args.seed,
-                           num_cycles=cycles, sensitivity_steps=0,
-                           num_workers=args.workers)  # fmt: skip
-            heading = np.array([t["heading_change_deg"] for t in r["per_trial"]], dtype=float)
-            rows.append({
-                "gait": label, "without": name, "trials": args.trials, "seed": args.seed,
-                "mass_kg": args.mass, "duration_s": cycles * float(gait.period_s),
-                "survived": r["survived"], "speed_median_m_s": r["speed_m_s"]["median"],
-                "speed_p10_m_s": r["speed_m_s"]["p10"],
-                "heading_share": float(np.mean(np.abs(heading) < HEADING_DEG)),
-            })  # fmt: skip
-            print(f"{label} without {name}: {time.monotonic() - t0:.0f} s",
-                  file=sys.stderr, flush=True)  # fmt: skip
+    rows = [
+        {**_bench.row(spec, args, ranges_for(name), name=label, ranges_name="field"),
+         "without": name}
+        for label, spec in _bench.named_gaits(args.gaits, args.gait)
+        for name in names
+    ]  # fmt: skip
     for r in rows:  # changes against the same gait's full field row
         ref = next(x for x in rows if x["gait"] == r["gait"] and x["without"] == "field")
         r["median_change_m_s"] = r["speed_median_m_s"] - ref["speed_median_m_s"]
@@ -147,7 +130,7 @@ def table(rows: list[dict]) -> str:
         lines.append(
             f"{r['gait']:<{width}}  {r['without']:<20}  {r['survived']:>4}/{r['trials']:<4}  "
             f"{r['speed_median_m_s']:>+9.4f}  {r['speed_p10_m_s']:>+9.4f}  "
-            f"{r['heading_share']:>6.0%}  {r['median_change_m_s']:>+10.4f}  "
+            f"{r['heading_kept_frac']:>6.0%}  {r['median_change_m_s']:>+10.4f}  "
             f"{r['p10_change_m_s']:>+10.4f}"
         )
     return "\n".join(lines)

@@ -325,12 +325,11 @@ def speeds_figure(rows: list[dict], reference: str | None = None):  # noqa: ANN2
         ax.set_xlabel("median speed (cm/s)")
         ax.grid(True, alpha=0.3)
     axes[0][0].set_ylabel("10th-percentile speed (cm/s)")
-    handles, labels = {}, {}
+    handles: dict[str, object] = {}
     for ax in axes[0]:  # one legend for the figure: every gait once, then the bars
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
             handles.setdefault(lab, h)
-    labels = list(handles)
-    fig.legend([handles[k] for k in labels], labels, loc="outside right center", fontsize=8)
+    fig.legend(list(handles.values()), list(handles), loc="outside right center", fontsize=8)
     mass = rows[0]["mass_kg"] if rows else 0.0
     fig.suptitle(f"Speeds over random variants at {mass:g} kg; by each point, the trials "
                  "survived", fontsize=9, color="0.3")  # fmt: skip
