@@ -56,7 +56,7 @@ set's and the robot's. Trials run on ``--workers`` threads, each on its own simu
 gathered in order: the worker count never changes a number.
 
 Run: nice python benchmarks/drive_goal.py [--trials 30] [--max-time 90] [--mass 1.7]
-         [--seed 0] [--ranges FILE] [--workers 2]
+         [--seed 0] [--ranges FILE|default|field] [--workers 2]
          [--mtn tests/data/stock_typea/typea_loops.mtn] [--json]
 """
 
@@ -75,7 +75,8 @@ from evogait.cli.common import SEED, OneLineArgumentParser, argparse_number
 from evogait.errors import EvogaitError, InputError
 from evogait.evaluate.config import MAX_WORKERS
 from evogait.robot.params import RobotParams, check_mass_kg
-from evogait.robust import RandomiseConfig, load_ranges
+from evogait.robust import RandomiseConfig
+from evogait.robust.config import resolve_ranges
 from evogait.steer import load_set
 from evogait.steer.drive import (
     MAX_TIME_S,
@@ -197,7 +198,9 @@ def build_args(argv: list[str] | None = None) -> argparse.Namespace:
     )  # fmt: skip
     ap.add_argument("--mass", type=argparse_number(float), default=1.7, help="robot mass in kg")
     ap.add_argument("--seed", type=argparse_number(int, SEED.lo, SEED.hi), default=0)
-    ap.add_argument("--ranges", default=None, help="TOML/JSON [randomise] table")
+    ap.add_argument(
+        "--ranges", default=None, help="TOML/JSON [randomise] table, or default or field"
+    )
     ap.add_argument(
         "--workers", type=argparse_number(int, 1, MAX_WORKERS), default=2, help="threads"
     )
@@ -214,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
             mass = check_mass_kg(args.mass)
         except ValueError as exc:
             raise InputError(f"--mass: {exc}, got {args.mass:g}") from None
-        ranges = RandomiseConfig() if args.ranges is None else load_ranges(args.ranges)
+        ranges = resolve_ranges(args.ranges)
         for spec in sets.values():
             load_set(spec)  # a bad --mtn: one line before any rollout
     except EvogaitError as exc:

@@ -80,3 +80,19 @@ def test_bad_flags_are_one_line(args):
     )
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1 and "drive_goal.py: error" in lines[0]
+
+
+def test_ranges_are_named_sets_or_files_as_in_the_commands():
+    from evogait.robust.config import resolve_ranges
+
+    run = [sys.executable, str(SCRIPT), "--trials", "1", "--max-time", "1", "--json"]
+    proc = subprocess.run([*run, "--ranges", "field"], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    settings = json.loads(proc.stdout)["settings"]
+    assert settings["ranges"] == resolve_ranges("field").model_dump(mode="json")
+    bad = subprocess.run([*run, "--ranges", "fild"], capture_output=True, text=True, cwd=ROOT)
+    lines = bad.stderr.strip().splitlines()
+    assert bad.returncode == 2 and len(lines) == 1, bad.stderr
+    assert lines[0] == (
+        "drive_goal.py: error: 'fild': no such ranges file, nor named ranges (default, field)"
+    )

@@ -174,9 +174,10 @@ def test_json_of_one_trial(capsys):
     doc = json.loads(out)
     assert set(doc) == {
         "goal_m", "set", "robot", "mass_kg", "max_time_s", "tolerance_m", "trials", "seed",
-        "effects", "summary", "per_trial", "video",
+        "ranges", "effects", "summary", "per_trial", "video",
     }  # fmt: skip
     assert doc["goal_m"] == [0.3, 0.0] and doc["mass_kg"] == 1.7 and doc["seed"] == 3
+    assert doc["ranges"] == "default"
     (trial,) = doc["per_trial"]
     assert set(trial) == {
         "reached", "stopped", "fell", "final_x_m", "final_y_m", "final_error_m",

@@ -205,6 +205,12 @@ ROBOT_HELP = (
 robot_option = click.option(
     "--robot", type=RobotType(), default=DEFAULT_ROBOT, show_default=True, help=ROBOT_HELP
 )
+RANGES_HELP = (
+    "TOML/JSON [randomise] table, or named ranges: default, field (what a real Type A "
+    "may be: experiments/ranges/field.toml). Default: default."
+)
+ranges_option = click.option("--ranges", "ranges_file", default=None, help=RANGES_HELP)
+"""``--ranges NAME|FILE``, read by ``robust.config.resolve_ranges`` in every command."""
 workers_option = click.option(
     "--workers",
     type=Number(int, 1, MAX_WORKERS),

@@ -20,6 +20,7 @@ from evogait.cli.common import (
     Number,
     RobotChoice,
     mass_option_kg,
+    ranges_option,
     robot_option,
     robot_params,
     servo_option,
@@ -81,9 +82,7 @@ class GoalType(click.ParamType):
     help="Drive on this many random variants (default: the nominal robot only).",
 )
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the variants.")
-@click.option(
-    "--ranges", "ranges_file", default=None, help="TOML/JSON [randomise] table (default ranges)."
-)
+@ranges_option
 @click.option(
     "--max-time",
     type=Number(float, 1.0, 3000.0),  # steer.drive.MAX_TIME_S
@@ -125,7 +124,8 @@ def drive(
     if goal is None and port is None:
         raise InputError("give --goal X,Y to drive in simulation, or --port DEV for the robot")
     if port is not None:
-        extra = [f for f, v in (("--trials", trials), ("--video", video_path)) if v is not None]
+        only_sim = (("--trials", trials), ("--ranges", ranges_file), ("--video", video_path))
+        extra = [f for f, v in only_sim if v is not None]
         if extra:
             raise InputError(f"{', '.join(extra)}: only in simulation (--goal), not with --port")
         _drive_robot(set_spec, port, baud, latency_ms, calibration_path, keys)
@@ -133,6 +133,8 @@ def drive(
     extra = [f for f, v in (("--keys", keys), ("--calibration", calibration_path)) if v]
     if extra:
         raise InputError(f"{', '.join(extra)}: only with --port (the robot), not with --goal")
+    if ranges_file is not None and trials is None:
+        raise InputError("--ranges: the ranges of the random variants, give --trials N too")
     _drive_sim(
         goal, set_spec, robot, mass, preset_name, servo, trials, seed, ranges_file, max_time,
         tolerance, workers, as_json, video_path, force,
@@ -165,7 +167,7 @@ def _drive_sim(
     max_time, tolerance, workers, as_json, video_path, force,
 ) -> None:  # fmt: skip  # noqa: ANN001
     from evogait.outputs import check_output
-    from evogait.robust import RandomiseConfig, load_ranges
+    from evogait.robust.config import NAMED_RANGES, resolve_ranges
     from evogait.steer import load_set
     from evogait.steer.controller import effects_to_arrays
     from evogait.steer.drive import (
@@ -179,7 +181,8 @@ def _drive_sim(
     if video_path is not None:
         if not video_path.lower().endswith(".mp4"):
             raise InputError(f"--video must name an .mp4 file, got {video_path}")
-        inputs = [p for p in (set_spec.removeprefix("stock:"), ranges_file) if p]
+        files = (set_spec.removeprefix("stock:"), ranges_file)
+        inputs = [p for p in files if p and p not in NAMED_RANGES]
         check_output(video_path, force=force, inputs=inputs)
         from evogait.viz import deps
 
@@ -188,7 +191,7 @@ def _drive_sim(
     if mass is None and preset_name is None:
         preset_name = DRIVE_PRESET
     params = robot_params(mass, preset_name, robot, servo)
-    ranges = RandomiseConfig() if ranges_file is None else load_ranges(ranges_file)
+    ranges = resolve_ranges(ranges_file)
     gaits = load_set(set_spec)
     effects = measure_effects(gaits, params)
     robots = trial_robots(params, trials, seed, ranges)
@@ -215,6 +218,7 @@ def _drive_sim(
         "tolerance_m": tolerance,
         "trials": trials,
         "seed": None if trials is None else seed,
+        "ranges": None if trials is None else ranges_file or "default",
         "effects": effects_to_arrays(effects),
         "summary": summary(results),
         "per_trial": [r.to_json() for r in results],
@@ -231,7 +235,9 @@ def _num(value: float | None, fmt: str) -> str:
 
 
 def _format(doc: dict) -> str:
-    where = "the nominal robot" if doc["trials"] is None else f"{doc['trials']} random variants"
+    where = "the nominal robot"
+    if doc["trials"] is not None:
+        where = f"{doc['trials']} random variants ({doc['ranges']} ranges)"
     lines = [
         f"{doc['set']} to ({doc['goal_m'][0]:g}, {doc['goal_m'][1]:g}) m on {where} of "
         f"{doc['robot']} at {doc['mass_kg']:.2f} kg (at most {doc['max_time_s']:g} s, "

@@ -12,6 +12,7 @@ from evogait.cli.common import (
     Number,
     mass_option_kg,
     preset_option,
+    ranges_option,
     robot_option,
     robot_params,
     servo_option,
@@ -33,13 +34,7 @@ from evogait.errors import InputError
 @robot_option
 @mass_option_kg
 @preset_option
-@click.option(
-    "--ranges",
-    "ranges_file",
-    default=None,
-    help="TOML/JSON [randomise] table, or named ranges: default, field (what a real Type A "
-    "may be: experiments/ranges/field.toml). Default: default.",
-)
+@ranges_option
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the variants.")
 @click.option(
     "--cycles",

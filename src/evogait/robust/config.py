@@ -262,7 +262,11 @@ def resolve_ranges(spec: str | Path | None) -> RandomiseConfig:
     if isinstance(spec, str) and spec in NAMED_RANGES:
         return parse_ranges(dict(NAMED_RANGES[spec]), spec)
     path = Path(spec)
-    if not path.suffix and not path.exists():  # most likely a mistyped name
+    try:
+        exists = path.exists()
+    except OSError:  # a name too long for a path, say
+        exists = False
+    if not path.suffix and not exists:  # most likely a mistyped name
         names = ", ".join(NAMED_RANGES)
         raise RangesError(
             f"{short_repr(str(spec), 80)}: no such ranges file, nor named ranges ({names})"
