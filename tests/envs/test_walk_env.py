@@ -1,5 +1,5 @@
-"""evogait/BioloidWalk-v0: Gymnasium's checks, the vector API, seeding, and the same
-rollout as ``Simulator.run`` / ``evogait simulate`` for a gait played as a policy."""
+"""evogait/BioloidWalk-v0 and -v1: Gymnasium's checks, the vector API, seeding, and the
+same rollout as ``Simulator.run`` / ``evogait simulate`` for a gait played as a policy."""
 
 from __future__ import annotations
 
@@ -21,7 +21,8 @@ from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
 from evogait.sim.servo import control_period
 
-ENV_ID = "evogait/BioloidWalk-v0"
+ENV_ID = "evogait/BioloidWalk-v1"
+V0 = "evogait/BioloidWalk-v0"
 
 
 def play(env: BioloidWalkEnv, gait, seed: int = 0) -> tuple[float, int]:
@@ -49,8 +50,10 @@ def gait_env(gait, duration_s: float, **kw) -> BioloidWalkEnv:
     )
 
 
-def test_check_env_passes():
-    env = gym.make(ENV_ID, duration_s=0.3)
+@pytest.mark.filterwarnings("ignore:.*out of date:DeprecationWarning")
+@pytest.mark.parametrize("env_id", [V0, ENV_ID])
+def test_check_env_passes(env_id):
+    env = gym.make(env_id, duration_s=0.3)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # check_env warns about what it dislikes
         check_env(env.unwrapped, skip_render_check=True)

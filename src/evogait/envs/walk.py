@@ -1,4 +1,4 @@
-"""``evogait/BioloidWalk-v0``: the simulated Bioloid as a Gymnasium environment.
+"""``evogait/BioloidWalk-v1`` (and ``-v0``): the simulated Bioloid as a Gymnasium environment.
 
 The same model, goal chain and fall rule as ``evogait simulate`` (``sim/rollout.py``):
 the robot stands ``settle_s`` in its reset pose, then every control tick (24 ms, the
@@ -12,11 +12,18 @@ records it, and the episode terminates at the first recorded sample below the fa
 of the ``[fitness]`` score (``fitness.fitness_of``) of the walk so far, so an episode's
 return is the walk's fitness. ``episode_trajectory`` gives the episode as a
 ``Trajectory`` for ``metrics.compute_metrics``.
+
+Its inputs are checked as the command line checks them (``InputError``, one line): mass and
+moving speed by the bounds of ``evogait simulate --mass/--moving-speed``
+(``evolve.config.SimulateOptions``), numbers by the CLI's ``Number`` parser, the
+``[fitness]`` table as a config file's. A non-finite action raises ``InputError``; a
+``step`` after the episode ended (or before the first ``reset``) raises ``ResetNeeded``.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -28,6 +35,7 @@ import numpy as np
 from evogait import units
 from evogait.envs.chain import ActionSchedule
 from evogait.errors import InputError
+from evogait.evolve.config import SimulateOptions, _validate
 from evogait.fitness import FitnessConfig, fitness_of
 from evogait.metrics import compute_metrics
 from evogait.robot import DEFAULT_ROBOT, ROBOTS, pose
@@ -36,7 +44,6 @@ from evogait.robot.build import build_model
 from evogait.robot.params import SERVO_MODELS, RobotParams
 from evogait.robust.config import RandomiseConfig, resolve_ranges
 from evogait.robust.sampler import variants
-from evogait.sim.config import check_duration_s
 from evogait.sim.gyro import Gyro, gyro_columns
 from evogait.sim.rollout import (
     MAX_HEIGHT_M,
@@ -49,9 +56,22 @@ from evogait.sim.scenario import Scenario
 from evogait.sim.servo import command_profile
 from evogait.sim.trajectory import Trajectory
 
-ACTIONS = ("normalised", "ticks")
-"""Action units: 'normalised' [-1, 1] over each servo's tick range (the default), or
+ACTIONS = ("offset", "normalised", "ticks")
+"""Action units: 'offset' [-1, 1] times ``action_scale_rad`` about the reset pose (a zero
+action stands; the default of ``BioloidWalk-v1``), 'normalised' [-1, 1] over each servo's
+tick range (0 is the centre tick; the default of ``BioloidWalk-v0`` and of the class), or
 'ticks', the goal-position register (0..1023 on the Type A; rounded by the chain)."""
+DEFAULT_ACTION_SCALE_RAD = 0.3
+"""Offset of a full action (+-1) in rad (17 deg), as MuJoCo Playground's OP3 tasks."""
+MAX_ACTION_SCALE_RAD = math.pi
+"""Largest ``action_scale_rad``: half a turn (the AX-12's 300 deg span is 5.2 rad)."""
+MAX_SETTLE_S = 10.0
+"""Longest ``settle_s``: ten times the 1 s the robot needs to come to rest (a reset
+simulates it: 4000 physics steps, about 0.4 s)."""
+RESET_OPTIONS = ("init_pose",)
+"""Keys ``reset(options=...)`` accepts."""
+SOURCE = "BioloidWalkEnv"
+"""What the environment's error messages start with."""
 SPEED_UNIT_RAD_S = 0.111 * 2.0 * np.pi / 60.0
 """One unit of the AX-12 present-speed register (address 38): 0.111 rpm."""
 SPEED_MAX_UNITS = 1023
@@ -62,6 +82,56 @@ THROWN = "non-physical motion (the robot was thrown: interpenetrating links?)"
 """``Simulator.run``'s error for a rollout whose P flew (``rollout.MAX_SPEED_M_S``)."""
 DEFAULT_DURATION_S = 10.0
 """Time limit of an episode in s of gait time (truncation)."""
+
+
+class ResetNeeded(InputError, gym.error.ResetNeeded):  # noqa: N818 - Gymnasium's name
+    """``step`` (or ``render``) before the first ``reset``, or ``step`` after the episode
+    terminated or truncated: Gymnasium's ``ResetNeeded``, and an evogait ``InputError``."""
+
+
+def _number(name: str, value: Any, kind: type, lo: float, hi: float) -> Any:
+    """``value`` parsed as the command line parses a numeric flag (``cli.common.Number``:
+    finite, a whole number for ``int``, within lo..hi), or ``InputError`` naming ``name``."""
+    import click
+
+    from evogait.cli.common import Number
+
+    if isinstance(value, np.generic):
+        value = value.item()
+    try:
+        return Number(kind, lo, hi).convert(value, None, None)
+    except click.BadParameter as exc:
+        raise InputError(f"{SOURCE}: {name}: {exc.message}") from None
+
+
+def _angles(value: Any, j: int, name: str) -> np.ndarray:
+    """``value`` as (j,) finite floats, or ``InputError`` naming ``name`` (shape first:
+    ``np.clip`` would broadcast a wrong length and keep a NaN)."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{SOURCE}: {name} must be {j} numbers, got {_short(value)}") from None
+    if a.shape != (j,):
+        raise InputError(f"{SOURCE}: {name} needs shape ({j},), got shape {a.shape}")
+    bad = np.flatnonzero(~np.isfinite(a))
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(f"{SOURCE}: {name}[{i}] is {a[i]}: every value must be finite")
+    return a
+
+
+def _short(value: Any) -> str:
+    from evogait.gait.base import short_repr
+
+    return short_repr(value)
+
+
+def _fitness_config(fitness: FitnessConfig | Mapping | None) -> FitnessConfig:
+    """The ``[fitness]`` weights, validated as a config file's table (one line naming the
+    key: ``BioloidWalkEnv: fitness: energy: Input should be a valid number, got 'x'``)."""
+    if isinstance(fitness, FitnessConfig):
+        return fitness
+    return _validate(FitnessConfig, {} if fitness is None else fitness, f"{SOURCE}: fitness", None)
 
 
 class _Hold:
@@ -83,9 +153,18 @@ def robot_params(
 ) -> RobotParams:
     """The robot ``--robot`` names (a key of ``ROBOTS`` or a robot .toml), as ``simulate``
     builds it: the robot's 'vrep' mass preset unless ``mass_kg``, the servo model, then a
-    robot file's identified parameters, then ``moving_speed`` on every servo."""
+    robot file's identified parameters, then ``moving_speed`` on every servo.
+
+    ``mass_kg`` and ``moving_speed`` are checked by ``simulate``'s own bounds
+    (``SimulateOptions``: 0.1..10 kg, a whole 0..1023), also for a ``RobotParams``, which
+    is returned as given.
+
+    Raises:
+      InputError: one line naming the bad argument.
+    """
     from evogait.robot.file import load_robot_file
 
+    opts = simulate_options(mass_kg=mass_kg, moving_speed=moving_speed)
     if isinstance(robot, RobotParams):
         return robot
     name, rf = str(robot), None
@@ -98,12 +177,28 @@ def robot_params(
         name = rf.robot
     if servo not in SERVO_MODELS:
         raise InputError(f"unknown servo model {servo!r}; choose one of: {', '.join(SERVO_MODELS)}")
-    kg = ROBOTS[name].mass_presets_kg["vrep"] if mass_kg is None else float(mass_kg)
+    kg = ROBOTS[name].mass_presets_kg["vrep"] if opts.mass_kg is None else opts.mass_kg
     if rf is not None:
         params = rf.params(kg, servo_model=servo)
     else:
         params = RobotParams(mass_kg=kg, name=name, servo=SERVO_MODELS[servo])
-    return replace(params, servo=replace(params.servo, moving_speed=int(moving_speed)))
+    return replace(params, servo=replace(params.servo, moving_speed=opts.moving_speed))
+
+
+def simulate_options(**values: Any) -> SimulateOptions:
+    """``mass_kg``, ``moving_speed`` and ``duration_s`` checked as ``evogait simulate``
+    checks ``--mass``, ``--moving-speed`` and ``--duration`` (``SimulateOptions``, strict:
+    NaN, infinities, bools and fractional speeds are refused); None keeps a default.
+
+    Raises:
+      InputError: a ``ConfigError``, one line ``BioloidWalkEnv: key: why, got value``.
+    """
+    data = {}
+    for key, value in values.items():
+        if value is None:
+            continue
+        data[key] = value.item() if isinstance(value, np.generic) else value
+    return _validate(SimulateOptions, data, SOURCE, None)
 
 
 class BioloidWalkEnv(gym.Env):
@@ -125,29 +220,53 @@ class BioloidWalkEnv(gym.Env):
     The readings are those of the last physics step of the tick (at most one physics step,
     2.5 ms, before the next goal is sent).
 
-    Action: (J,) float32 goals, by default normalised: -1..1 spans each servo's tick
-    limits (``units.servo_range_rad``; 0 is the centre tick); ``action='ticks'`` takes the
-    goal-position register itself. Values outside the space are clipped to it.
+    Action: (J,) float32 goals, one of ``ACTIONS``:
+
+    - 'offset' (``BioloidWalk-v1``'s default): -1..1 times ``action_scale_rad`` about the
+      episode's reset pose, then clipped to the servos' limits; a zero action stands.
+    - 'normalised' (``BioloidWalk-v0``'s and this class's default): -1..1 spans each
+      servo's tick limits (``units.servo_range_rad``; 0 is the centre tick).
+    - 'ticks': the goal-position register itself.
+
+    Finite values outside the space are clipped to it. An action that is not J numbers,
+    or holds a NaN or an infinity, raises ``InputError`` (one line naming the first bad
+    element) and nothing is simulated. ``step`` before the first ``reset`` or after the
+    episode terminated or truncated raises ``ResetNeeded`` (the simulation never runs
+    past the episode's end; ``reset`` starts the next).
+
+    Every argument is checked before anything is built: ``InputError``, one line naming
+    it. Mass and moving speed by ``evogait simulate``'s bounds (0.1..10 kg, a whole
+    0..1023), times and sizes by the command line's number parser (finite, within the
+    bounds below), ``fitness`` as a config file's ``[fitness]`` table.
 
     Args:
       robot: a robot name (``evogait.robot.ROBOTS``), a robot .toml file (as
         ``--robot`` takes), or a ``RobotParams``.
-      mass_kg: total mass (None: the robot's 'vrep' preset; ignored for ``RobotParams``).
+      mass_kg: total mass, 0.1..10 kg (None: the robot's 'vrep' preset; checked, then
+        ignored for ``RobotParams``).
       servo: servo model, a key of ``robot.params.SERVO_MODELS``.
-      moving_speed: AX-12 moving-speed register of every servo (0 = maximum).
+      moving_speed: AX-12 moving-speed register of every servo, a whole 0..1023
+        (0 = maximum).
       ranges: ``[randomise]`` ranges: None (the nominal robot at every reset),
         'default', 'field', a TOML/JSON file (``robust.config.resolve_ranges``) or a
         ``RandomiseConfig``; each reset then plays a new variant drawn from the
         environment's seeded generator.
-      duration_s: time limit of an episode in s of gait time (truncation).
-      settle_s: time the robot stands in the reset pose before the first action.
-      control_period_s: the controller's tick in s (None: the servo model's 24 ms; the
-        step of ``Simulator.run`` for a gait is ``servo.control_period``).
-      init_pose: the reset pose in rad, servo order (None: the robot's ready pose).
-      action: 'normalised' or 'ticks' (``ACTIONS``).
+      duration_s: time limit of an episode in s of gait time (truncation), 0.024..3600 s
+        as ``simulate --duration``.
+      settle_s: time the robot stands in the reset pose before the first action: one
+        physics step (2.5 ms) .. ``MAX_SETTLE_S`` (10 s).
+      control_period_s: the controller's tick in s, one physics step .. 1 s (None: the
+        servo model's 24 ms; the step of ``Simulator.run`` for a gait is
+        ``servo.control_period``).
+      init_pose: the reset pose, J finite angles in rad, servo order, clipped to the
+        servos' limits (None: the robot's ready pose).
+      action: 'offset', 'normalised' or 'ticks' (``ACTIONS``).
+      action_scale_rad: the offset of a full 'offset' action in rad, 0.001..pi
+        (``DEFAULT_ACTION_SCALE_RAD``, 0.3).
       fitness: the ``[fitness]`` weights (a ``FitnessConfig`` or its dict).
       render_mode: None or 'rgb_array'.
-      width, height: the rendered frame in pixels.
+      width, height: the rendered frame in pixels, whole numbers from 1 to the model's
+        offscreen buffer (1280 x 720).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
@@ -164,55 +283,74 @@ class BioloidWalkEnv(gym.Env):
         control_period_s: float | None = None,
         init_pose: np.ndarray | None = None,
         action: str = "normalised",
+        action_scale_rad: float = DEFAULT_ACTION_SCALE_RAD,
         fitness: FitnessConfig | dict | None = None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
     ):
+        # Every argument is checked before anything is built or simulated.
+        opts = simulate_options(mass_kg=mass_kg, moving_speed=moving_speed, duration_s=duration_s)
+        if duration_s is None:
+            raise InputError(f"{SOURCE}: duration_s must be a number of s, got None")
+        self.duration_s = float(opts.duration_s)
+        if action not in ACTIONS:
+            raise InputError(
+                f"{SOURCE}: unknown action {_short(action)}; choose one of: {', '.join(ACTIONS)}"
+            )
+        self.action_kind = action
+        self.action_scale_rad = float(
+            _number("action_scale_rad", action_scale_rad, float, 1e-3, MAX_ACTION_SCALE_RAD)
+        )
+        self.weights = _fitness_config(fitness)
+        if render_mode not in (None, "rgb_array"):
+            raise InputError(
+                f"{SOURCE}: render_mode must be None or 'rgb_array', got {_short(render_mode)}"
+            )
+        self.render_mode = render_mode
+        if not (ranges is None or isinstance(ranges, (str, Path, RandomiseConfig))):
+            raise InputError(
+                f"{SOURCE}: ranges must be None, 'default', 'field', a file or a "
+                f"RandomiseConfig, got {_short(ranges)}"
+            )
         self.base = robot_params(robot, mass_kg, servo, moving_speed)
         self.spec_robot = spec = self.base.spec
-        if ranges is None or isinstance(ranges, RandomiseConfig):
+        dt = float(self.base.sim_dt)
+        # A tick shorter than a physics step would own no physics step: the chain would
+        # then ask for the goal of a tick not sent yet.
+        period = self.base.servo.control_period_s if control_period_s is None else control_period_s
+        self.control_step_s = float(_number("control_period_s", period, float, dt, 1.0))
+        settle = _number("settle_s", settle_s, float, dt, MAX_SETTLE_S)
+        # The frame must fit the model's offscreen buffer (checked before any GL call).
+        built = build_model(self.base)
+        max_w, max_h = int(built.vis.global_.offwidth), int(built.vis.global_.offheight)
+        self.width = int(_number("width", width, int, 1, max_w))
+        self.height = int(_number("height", height, int, 1, max_h))
+        if isinstance(ranges, RandomiseConfig) or ranges is None:
             self.ranges = ranges
         else:
             self.ranges = resolve_ranges(None if ranges == "default" else ranges)
-        try:
-            self.duration_s = check_duration_s(float(duration_s))
-        except ValueError as exc:
-            raise InputError(f"duration_s {exc}, got {duration_s}") from None
-        period = self.base.servo.control_period_s if control_period_s is None else control_period_s
-        if not 0 < float(period) <= 1.0:
-            raise InputError(f"control_period_s must be in (0, 1] s, got {period}")
-        self.control_step_s = float(period)
         # The recording and the fall rule of Simulator.run: its Scenario checks the times.
         try:
             self.scenario = Scenario(
-                robot=self.base, num_cycles=1, duration_s=self.duration_s, settle_s=settle_s
+                robot=self.base, num_cycles=1, duration_s=self.duration_s, settle_s=settle
             )
         except ValueError as exc:
-            raise InputError(str(exc)) from None
-        if action not in ACTIONS:
-            raise InputError(f"unknown action {action!r}; choose one of: {', '.join(ACTIONS)}")
-        self.action_kind = action
-        self.weights = FitnessConfig.model_validate(fitness or {})
-        if render_mode not in (None, "rgb_array"):
-            raise InputError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.render_mode = render_mode
-        self.width, self.height = int(width), int(height)
+            raise InputError(f"{SOURCE}: {exc}") from None
 
         j = spec.num_servos
         self.ids = np.asarray(spec.servo_ids)
         self.lo_rad, self.hi_rad = units.servo_range_rad(robot=spec)
         self.lo_ticks, self.hi_ticks = units.tick_limits(robot=spec)
-        hold = pose.ready_pose_rad(spec) if init_pose is None else init_pose
-        self.init_pose = np.clip(np.asarray(hold, dtype=float), self.lo_rad, self.hi_rad)
-        if self.init_pose.shape != (j,):
-            raise InputError(f"init_pose needs {j} angles (rad, servo order)")
-        if action == "normalised":
-            self.action_space = gym.spaces.Box(-1.0, 1.0, (j,), np.float32)
-        else:
+        self.init_pose = self._pose(init_pose, "init_pose")
+        self.reset_pose = self.init_pose
+        """The pose of the current episode (``reset(options={'init_pose': ...})``)."""
+        if action == "ticks":
             self.action_space = gym.spaces.Box(
                 self.lo_ticks.astype(np.float32), self.hi_ticks.astype(np.float32), (j,), np.float32
             )
+        else:
+            self.action_space = gym.spaces.Box(-1.0, 1.0, (j,), np.float32)
         q = np.float32
         low = np.concatenate(
             [self.lo_ticks, np.full(j, -SPEED_MAX_UNITS), -np.ones(4), np.zeros(4)]
@@ -222,15 +360,33 @@ class BioloidWalkEnv(gym.Env):
         )
         high = np.concatenate([high, np.ones(2)]).astype(q)
         self.observation_space = gym.spaces.Box(low, high, dtype=q)
+        self._ended: str | None = None
         self._renderer = None
         self._view_model = self._view_data = None
         self._camera = None
         self.params: RobotParams | None = None
 
     # ---------------------------------------------------------------- actions
+    def _pose(self, value: Any, name: str) -> np.ndarray:
+        """A reset pose: None (the robot's ready pose) or J finite angles in rad, clipped
+        to the servos' limits; ``InputError`` otherwise."""
+        spec = self.spec_robot
+        if value is None:
+            value = pose.ready_pose_rad(spec)
+        return np.clip(_angles(value, spec.num_servos, name), self.lo_rad, self.hi_rad)
+
     def goal_rad(self, action: np.ndarray) -> np.ndarray:
-        """(J,) goals in rad of an action (clipped to the action space)."""
-        a = np.asarray(action, dtype=float).reshape(self.spec_robot.num_servos)
+        """(J,) goals in rad of an action (clipped to the action space, then, for 'offset',
+        to the servos' limits).
+
+        Raises:
+          InputError: the action is not J numbers, or one is NaN or infinite (MuJoCo would
+            otherwise zero the controls silently).
+        """
+        a = _angles(action, self.spec_robot.num_servos, "action")
+        if self.action_kind == "offset":
+            goal = self.reset_pose + self.action_scale_rad * np.clip(a, -1.0, 1.0)
+            return np.clip(goal, self.lo_rad, self.hi_rad)
         if self.action_kind == "normalised":
             a = np.clip(a, -1.0, 1.0)
             return self.lo_rad + (a + 1.0) * 0.5 * (self.hi_rad - self.lo_rad)
@@ -238,8 +394,12 @@ class BioloidWalkEnv(gym.Env):
         return units.ticks_to_rad(ticks, robot=self.spec_robot)
 
     def action_of(self, goal_rad: np.ndarray) -> np.ndarray:
-        """The action (float64) that sends ``goal_rad`` (inverse of ``goal_rad``)."""
+        """The action (float64) that sends ``goal_rad`` (inverse of ``goal_rad``; an
+        'offset' action is relative to the current episode's reset pose and may lie
+        outside [-1, 1] for a goal farther than ``action_scale_rad``)."""
         g = np.asarray(goal_rad, dtype=float)
+        if self.action_kind == "offset":
+            return (g - self.reset_pose) / self.action_scale_rad
         if self.action_kind == "normalised":
             return 2.0 * (g - self.lo_rad) / (self.hi_rad - self.lo_rad) - 1.0
         return units.rad_to_ticks(g, robot=self.spec_robot)
@@ -251,8 +411,38 @@ class BioloidWalkEnv(gym.Env):
         key = (int(self.np_random.integers(2**31)), 0, 0)
         return variants(key, 1, self.ranges, self.base)[0]
 
+    def _reset_options(self, options: Mapping[str, Any] | None) -> np.ndarray:
+        """The reset pose of ``options`` (checked before anything changes)."""
+        if options is None:
+            return self.init_pose
+        if not isinstance(options, Mapping):
+            raise InputError(f"{SOURCE}: reset options must be a dict, got {_short(options)}")
+        for key in options:
+            if key not in RESET_OPTIONS:
+                raise InputError(
+                    f"{SOURCE}: unknown reset option {_short(key)}; accepted: "
+                    f"{', '.join(RESET_OPTIONS)}"
+                )
+        return self._pose(options.get("init_pose"), "options['init_pose']")
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode: build the robot (a new variant with ``ranges``), stand it in
+        the reset pose for ``settle_s``.
+
+        Args:
+          seed: seeds the environment's generator (the variants' draws).
+          options: None, or ``{"init_pose": angles}``: this episode's reset pose (J angles
+            in rad, servo order; None the constructor's ``init_pose``); the next reset
+            without it goes back to the constructor's. An 'offset' action is relative to
+            it. Other keys raise ``InputError``.
+
+        Returns:
+          (observation, info).
+        """
+        reset_pose = self._reset_options(options)
         super().reset(seed=seed)
+        self.reset_pose = reset_pose
+        self._ended = None
         self.params = params = self._variant()
         self.model = model = build_model(params)
         self.data = mujoco.MjData(model)
@@ -271,9 +461,9 @@ class BioloidWalkEnv(gym.Env):
             self._gyro_cols = None
         self.gyro = Gyro(params.disturbance.seed, dt)
         self.schedule = ActionSchedule(
-            params, self.control_step_s, self.init_pose, -self.settle_steps * dt, self.duration_s
+            params, self.control_step_s, self.reset_pose, -self.settle_steps * dt, self.duration_s
         )
-        hold = _Hold(self.init_pose)
+        hold = _Hold(self.reset_pose)
         self._state = initial_states(model, [hold], params.spec, params)[0]
         mujoco.mj_resetData(model, self.data)
         mujoco.mj_setState(model, self.data, self._state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -368,9 +558,26 @@ class BioloidWalkEnv(gym.Env):
         self._rows.append(sd)
         self._targets.append(target)
 
-    def step(self, action: np.ndarray):
+    def _need_reset(self, what: str) -> None:
         if self.params is None:
-            raise RuntimeError("call reset() before step()")
+            raise ResetNeeded(f"{SOURCE}: call reset() before {what}()")
+
+    def step(self, action: np.ndarray):
+        """Send one tick's goals and simulate the tick.
+
+        Returns:
+          (observation, reward, terminated, truncated, info), as Gymnasium's ``step``.
+
+        Raises:
+          ResetNeeded: before the first ``reset`` or after the episode terminated or
+            truncated (the simulation does not go on past its end).
+          InputError: an action that is not J finite numbers; nothing is simulated.
+        """
+        self._need_reset("step")
+        if self._ended is not None:
+            raise ResetNeeded(
+                f"{SOURCE}: the episode has ended ({self._ended}); call reset() before step()"
+            )
         goal = self.goal_rad(action)
         self.schedule.send(goal)
         # The physics steps of this tick: those whose gait time falls in tick k (the
@@ -386,6 +593,8 @@ class BioloidWalkEnv(gym.Env):
         self.tick = k + 1
         terminated = self.fell or self.error is not None
         truncated = not terminated and self.j >= self.total_steps
+        if terminated or truncated:
+            self._ended = "terminated" if terminated else "truncated"
         score = self._fitness()
         reward = score - self._score
         self._score = score
@@ -450,6 +659,7 @@ class BioloidWalkEnv(gym.Env):
 
     def episode_trajectory(self) -> Trajectory:
         """The episode so far as ``Simulator.run`` records a rollout (20 ms samples)."""
+        self._need_reset("episode_trajectory")
         sd = np.array(self._rows) if self._rows else np.empty((0, self._sd.size))
         target = np.array(self._targets) if self._targets else np.empty((0, self.ids.size))
         traj = _trajectory(
@@ -457,7 +667,7 @@ class BioloidWalkEnv(gym.Env):
             target,
             self.layout,
             self.scenario,
-            _Hold(self.init_pose),
+            _Hold(self.reset_pose),
             self.model,
             self.error is not None,
             self.error,
@@ -478,6 +688,7 @@ class BioloidWalkEnv(gym.Env):
         the meshes are visual-only geoms on the same bodies)."""
         if self.render_mode != "rgb_array":
             return None
+        self._need_reset("render")
         from evogait.robot.build import render_model
         from evogait.viz import gl
 
