@@ -19,7 +19,6 @@ Example:
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any
@@ -117,15 +116,16 @@ def gait_balance(spec: str) -> BalanceConfig | None:
     gait or a file without one. ``spec`` is what ``load_gait`` takes (the gait itself
     is validated there)."""
     from evogait.gait import BUILTIN_GAITS
-    from evogait.gait.file import MAX_FILE_BYTES, GaitFileError, read_text_file
+    from evogait.gait.file import MAX_FILE_BYTES, PARSE_DEPTH, GaitFileError
+    from evogait.userfile import parse_json, read_text
 
     if spec in BUILTIN_GAITS:
         return None
     path = Path(spec)
-    text = read_text_file(path, "gait file", MAX_FILE_BYTES, GaitFileError)
+    text = read_text(path, "gait file", MAX_FILE_BYTES, GaitFileError)
     try:
-        document = json.loads(text)
-    except (ValueError, RecursionError):
+        document = parse_json(text, str(path), GaitFileError, max_depth=PARSE_DEPTH)
+    except GaitFileError:
         return None  # load_gait says what is wrong with it
     meta = document.get("meta") if isinstance(document, Mapping) else None
     return balance_of_meta(meta, str(path))
@@ -152,17 +152,10 @@ def balance_for(choice: BalanceConfig | str | None, gait_spec: str) -> BalanceCo
 def load_balance(path: str | Path) -> BalanceConfig:
     """A TOML (or .json) file's ``[balance]`` table (or the whole file as that table);
     ``enabled`` defaults to True (the file is asked for to play with it)."""
-    import tomllib
-
-    from evogait.gait.file import read_text_file
+    from evogait.userfile import load_document
 
     p = Path(path)
-    text = read_text_file(p, "balance file", 64 * 1024, BalanceError)
-    kind = "JSON" if p.suffix == ".json" else "TOML"
-    try:
-        data = json.loads(text) if kind == "JSON" else tomllib.loads(text)
-    except (ValueError, RecursionError) as exc:  # TOMLDecodeError and JSONDecodeError too
-        raise BalanceError(f"{p}: not valid {kind}: {exc}".replace("\n", " ")) from None
+    data = load_document(p, "balance file", 64 * 1024, BalanceError)  # the one bounded reader
     if isinstance(data, Mapping) and "balance" in data:
         data = data["balance"]
         source = f"{p}: [balance]"

@@ -25,6 +25,7 @@ import numpy as np
 
 from evogait.atomic import atomic_write_bytes
 from evogait.errors import InputError
+from evogait.userfile import read_bytes
 
 FORMAT = "evogait-checkpoint"
 VERSION = 2
@@ -154,7 +155,7 @@ def load_checkpoint(path: Path, *, allow_pickle: bool = False) -> dict:
     try:
         if path.stat().st_size > _MAX_BYTES:
             raise DamagedCheckpointError(f"{path}: damaged checkpoint (larger than 1 GiB)")
-        raw = path.read_bytes()
+        raw = read_bytes(path, "checkpoint", _MAX_BYTES, DamagedCheckpointError)  # regular file
         with zipfile.ZipFile(io.BytesIO(raw)) as z:
             infos = z.infolist()
             names = {i.filename for i in infos}
@@ -201,9 +202,9 @@ def load_checkpoint(path: Path, *, allow_pickle: bool = False) -> dict:
 def _load_pickle(path: Path) -> dict:
     import pickle
 
+    raw = read_bytes(path, "checkpoint", _MAX_BYTES, DamagedCheckpointError)  # regular file
     try:
-        with open(path, "rb") as f:
-            state = pickle.load(f)
+        state = pickle.loads(raw)
     except Exception as exc:  # any unpickling failure means a damaged file
         raise DamagedCheckpointError(f"{path}: damaged checkpoint ({type(exc).__name__})") from None
     keys = {"stage", "generation", "population", "fitness", "metrics", "history", "stage_bests"}

@@ -28,10 +28,8 @@ Example:
 
 from __future__ import annotations
 
-import json
 import math
 import re
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar
@@ -47,7 +45,6 @@ from evogait.evolve.objectives import OBJECTIVES, ROBUST_ONLY
 from evogait.evolve.operators import CROSSOVERS, MUTATIONS, SELECTIONS
 from evogait.fitness import MAX_WEIGHT, FitnessConfig  # noqa: F401 (re-exported)
 from evogait.gait.base import MAX_PERIOD_S, MIN_PERIOD_S, short_repr
-from evogait.gait.file import read_text_file
 from evogait.gait.original import PHASE_UNITS_PER_CYCLE
 from evogait.hardware.calibration import DEFAULT_SPEED_CAP
 from evogait.robot import DEFAULT_ROBOT
@@ -66,6 +63,7 @@ from evogait.sim.config import (  # noqa: F401 (re-exported)
     SimulationConfig,
 )
 from evogait.units import TICKS_MAX
+from evogait.userfile import load_document
 
 # Domain bounds, declared once: config files and command-line flags go through them
 # (those of a simulation and of evaluation live with their sections).
@@ -815,16 +813,7 @@ def load_config(path: str | Path) -> RunConfig:
     malformed or invalid file.
     """
     p = Path(path)
-    text = read_text_file(p, "config", MAX_CONFIG_BYTES, ConfigError)
-    kind = "JSON" if p.suffix == ".json" else "TOML"
-    try:
-        data = json.loads(text) if kind == "JSON" else tomllib.loads(text)
-    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"{p}: not valid {kind}: {exc}".replace("\n", " ")) from None
-    except RecursionError:
-        raise ConfigError(f"{p}: not valid {kind}: nested too deeply") from None
-    except ValueError:  # an integer of more than 4300 digits
-        raise ConfigError(f"{p}: not valid {kind}: an integer of more than 4300 digits") from None
+    data = load_document(p, "config", MAX_CONFIG_BYTES, ConfigError)  # the one bounded reader
     return parse_config(data, str(p))
 
 

@@ -27,6 +27,7 @@ from evogait.atomic import atomic_write_json
 from evogait.errors import InputError
 from evogait.evolve.config import (
     EXECUTION_SECTION,
+    MAX_CONFIG_BYTES,
     ConfigError,
     EvaluationConfig,
     RunConfig,
@@ -34,6 +35,7 @@ from evogait.evolve.config import (
     missing_fields,
     parse_config,
 )
+from evogait.userfile import read_bytes
 
 EXECUTION_KEYS = tuple(EvaluationConfig.model_fields)
 """Config fields that decide where a run is evaluated, never its result (``evaluation``)."""
@@ -146,12 +148,12 @@ def read_config(run_dir: Path) -> tuple[RunConfig, str]:
             f"{run_dir} is not an evogait run directory (no config.json); "
             "a run killed while it was being created can be created again"
         )
+    # The one bounded reader: a regular file (a FIFO would block), of a config's size.
+    raw = read_bytes(path, "config.json", MAX_CONFIG_BYTES, RunDirError)
     try:
-        data = json.loads(path.read_bytes().decode("utf-8"))
+        data = json.loads(raw.decode("utf-8"))
     except (ValueError, RecursionError):
         raise RunDirError(f"{path}: corrupt config.json") from None
-    except OSError as exc:
-        raise RunDirError(f"{path}: cannot read ({exc.strerror or exc})") from None
     if not isinstance(data, dict):
         raise RunDirError(f"{path}: corrupt config.json")
     # A run's config.json holds every field, so that a later evogait with other defaults

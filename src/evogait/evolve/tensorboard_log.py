@@ -62,7 +62,12 @@ def read_records(path: Path) -> Iterator[bytes]:
     if info.st_size > MAX_EVENT_FILE_BYTES:
         raise RunDirError(f"{path}: event file of {info.st_size} bytes, over the "
                           f"{MAX_EVENT_FILE_BYTES} this reads back")  # fmt: skip
-    raw = Path(path).read_bytes()
+    from evogait.userfile import read_bytes
+
+    try:  # the one bounded reader: closes the race of a file swapped since the stat
+        raw = read_bytes(path, "event file", MAX_EVENT_FILE_BYTES, RunDirError)
+    except RunDirError:
+        return  # passed over, as a file of no records
     at = 0
     while at + 12 <= len(raw):
         header = raw[at : at + 8]

@@ -41,6 +41,8 @@ from evogait.gait.matrix import MatrixGait
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
 from evogait.robot.spec import RobotSpec
 from evogait.units import UNITS, from_rad, servo_range_rad, tick_limits
+from evogait.userfile import load_json, shown
+from evogait.userfile import read_text as read_text_file  # noqa: F401 - the old name
 
 FORMAT = "evogait-gait"
 FORMAT_VERSION = 1
@@ -61,6 +63,9 @@ MAX_FILE_BYTES = 8 * 1024 * 1024
 """Largest gait file read: the biggest gait (18 x MAX_TIMESTAMPS floats) is ~3.5 MB."""
 MAX_DEPTH = 32
 """Deepest JSON nesting: a gait needs 4 (document, params, table, row); meta gets the rest."""
+PARSE_DEPTH = 512
+"""Deepest nesting parsed (below Python's recursion limit), so that ``_scan`` can name
+the key nested deeper than MAX_DEPTH; deeper is refused before parsing."""
 MAX_NODES = 2 * max(spec.num_servos for spec in ROBOTS.values()) * MAX_TIMESTAMPS
 """Most JSON values in one document: twice the numbers of the biggest gait."""
 
@@ -320,56 +325,31 @@ def load_gait_file(path: str | os.PathLike[str]) -> Gait:
       The gait. Raises GaitFileError naming the file and the problem.
     """
     path = Path(path)
-    text = read_text_file(path, "gait file", MAX_FILE_BYTES, GaitFileError)
-    try:
-        document = json.loads(
-            text, parse_constant=_reject_constant, parse_float=_parse_finite_float
-        )
-    except json.JSONDecodeError as error:
-        raise GaitFileError(f"{path}: not valid JSON: {error}") from None
-    except RecursionError:
-        raise GaitFileError(f"{path}: JSON nested too deeply (at most {MAX_DEPTH})") from None
-    except ValueError as error:  # the parse hooks, or an integer of > 4300 digits
-        if "integer string conversion" in str(error):
-            error = ValueError("an integer of more than 4300 digits (numbers must fit a float)")
-        raise GaitFileError(f"{path}: {error}") from None
-    return gait_from_dict(document, source=str(path))
+    return gait_from_dict(read_gait_document(path), source=shown(path))
 
 
-def read_text_file(
-    path: Path, what: str, max_bytes: int, error: type[Exception] = ValueError
-) -> str:
-    """The UTF-8 text of a regular file of at most ``max_bytes``, else one-line ``error``.
+def read_gait_document(path: str | os.PathLike[str]) -> Any:
+    """The parsed JSON of a gait file, not yet validated (``gait_from_dict`` does that).
+
+    Read through the one bounded reader of user files (``evogait.userfile``): a regular
+    file of at most MAX_FILE_BYTES, nested at most PARSE_DEPTH deep, UTF-8, no NaN or
+    infinity, no integer of more than 4300 digits.
 
     Args:
-      path: file to read; a folder, FIFO or device is refused (reading could block).
-      what: what to call the file in messages, e.g. "gait file".
-      max_bytes: largest size accepted, checked before reading.
-      error: exception class raised with the one-line message.
+      path: the gait file.
 
     Returns:
-      The decoded text (a leading UTF-8 byte-order mark is dropped).
+      The document. Raises GaitFileError (one line naming the file) if unreadable.
     """
-    try:
-        if not path.is_file():
-            reason = "not a regular file" if path.exists() else "no such file"
-            raise error(f"{path}: cannot read {what}: {reason}")
-        size = path.stat().st_size
-        if size > max_bytes:
-            raise error(f"{path}: {what} is {size} bytes; at most {max_bytes} are read")
-        with path.open("rb") as f:
-            data = f.read(max_bytes + 1)
-    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
-        if isinstance(exc, error):
-            raise
-        reason = getattr(exc, "strerror", None) or str(exc)
-        raise error(f"{short_repr(str(path), 80)}: cannot read {what}: {reason}") from None
-    if len(data) > max_bytes:  # grew while we looked
-        raise error(f"{path}: {what} is over {max_bytes} bytes")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise error(f"{path}: {what} is not UTF-8 text (byte {exc.start})") from None
+    return load_json(
+        path,
+        "gait file",
+        MAX_FILE_BYTES,
+        GaitFileError,
+        max_depth=PARSE_DEPTH,
+        parse_constant=_reject_constant,
+        parse_float=_parse_finite_float,
+    )
 
 
 def _reject_constant(token: str) -> float:

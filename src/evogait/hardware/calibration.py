@@ -35,19 +35,25 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from evogait.gait.base import short_repr
 from evogait.hardware.errors import CalibrationError, write_text_atomic
 from evogait.robot import DEFAULT_ROBOT, get_robot
 from evogait.robot.spec import RobotSpec, UnknownRobotError
 from evogait.units import RAD_PER_TICK, TICKS_MAX
+from evogait.userfile import load_json, shown
 
 FORMAT = "evogait-calibration"
 FORMAT_VERSION = 1
+MAX_CALIBRATION_BYTES = 1024 * 1024
+"""Largest calibration file read (a full one is about 3 kB)."""
+_SERVO_KEY = re.compile(r"[0-9]{1,4}")
 
 # Fact sheet section 4, "all motions" columns (raw ticks, IDs 1..18) of the Robotis
 # motions of ENVELOPE_ROBOT; they apply to every robot with its servos.
@@ -262,9 +268,9 @@ def calibration_from_dict(
     if extra:
         raise fail(f"unknown key(s) {extra}")
     if document.get("format") != FORMAT:
-        raise fail(f"format is {document.get('format')!r}, expected {FORMAT!r}")
+        raise fail(f"format is {short_repr(document.get('format'))}, expected {FORMAT!r}")
     if document.get("format_version", FORMAT_VERSION) != FORMAT_VERSION:
-        raise fail(f"unsupported format_version {document['format_version']!r}")
+        raise fail(f"unsupported format_version {short_repr(document['format_version'])}")
     base = Calibration(robot=document.get("robot", DEFAULT_ROBOT), source=source)
     if robot is not None:
         base.check_robot(robot, whose)
@@ -275,8 +281,12 @@ def calibration_from_dict(
     if not isinstance(servos, dict):
         raise fail("servos must be an object keyed by servo ID")
     for key, entry in servos.items():
-        if not (isinstance(key, str) and key.isdigit() and spec.has_servo(int(key))):
-            raise fail(f"servos key {key!r} is not a servo ID {spec.id_text} of {spec.name}")
+        # ASCII digits only: isdigit() is also true of '²' and '٣', which int() refuses
+        # or reads; and few of them (int() refuses more than 4300).
+        if not (isinstance(key, str) and _SERVO_KEY.fullmatch(key) and spec.has_servo(int(key))):
+            raise fail(
+                f"servos key {short_repr(key)} is not a servo ID {spec.id_text} of {spec.name}"
+            )
         if not isinstance(entry, dict):
             raise fail(f"servos[{key}] must be an object")
         unknown = sorted(set(entry) - set(SERVO_KEYS))
@@ -327,16 +337,9 @@ def load_calibration(
     if path is None:
         return Calibration(robot=(robot or get_robot(DEFAULT_ROBOT)).name)
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        reason = getattr(error, "strerror", None) or str(error)
-        raise CalibrationError(f"{path}: cannot read calibration file: {reason}") from None
-    try:
-        document = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise CalibrationError(f"{path}: not valid JSON: {error}") from None
-    return calibration_from_dict(document, source=str(path), robot=robot, whose=whose)
+    # The one bounded reader: regular file, size, depth, UTF-8, numbers (one line each).
+    document = load_json(path, "calibration file", MAX_CALIBRATION_BYTES, CalibrationError)
+    return calibration_from_dict(document, source=shown(path), robot=robot, whose=whose)
 
 
 def save_calibration(
@@ -433,13 +436,13 @@ def reference_pose_warnings(ticks: np.ndarray, base: Calibration | None = None) 
 
 def _number(value: Any, what: str, fail: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-        raise fail(f"{what} must be a finite number, got {value!r}")
+        raise fail(f"{what} must be a finite number, got {short_repr(value)}")
     return float(value)
 
 
 def _integer(value: Any, what: str, fail: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise fail(f"{what} must be an integer, got {value!r}")
+        raise fail(f"{what} must be an integer, got {short_repr(value)}")
     return int(value)
 
 

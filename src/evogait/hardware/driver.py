@@ -100,7 +100,7 @@ def _state(*buttons: str) -> KeyState:
 
 
 RELEASED = KeyState()
-_ITEM = re.compile(r"\s*([a-z]+(?:\s*\+\s*[a-z]+)*)\s*(?:\*\s*(\d+))?\s*")
+_ITEM = re.compile(r"\s*([a-z]+(?:\s*\+\s*[a-z]+)*)\s*(?:\*\s*([0-9]+))?\s*")  # ASCII N
 
 
 def parse_keys(text: str) -> list[KeyState]:
@@ -118,7 +118,13 @@ def parse_keys(text: str) -> list[KeyState]:
             raise InputError(f"{where} is not BUTTON[+BUTTON][*N], e.g. down+left*3")
         names = [n.strip() for n in match[1].split("+")]
         names = [] if names == ["none"] else names
-        count = 1 if match[2] is None else int(match[2])
+        digits = (match[2] or "1").lstrip("0") or "0"
+        if len(digits) > len(str(MAX_SCRIPT_CYCLES)):  # int() of 5,000 digits raises
+            raise InputError(
+                f"{where}: N has {len(digits)} digits; a script holds buttons for at most "
+                f"{MAX_SCRIPT_CYCLES} cycles"
+            )
+        count = int(digits)
         bad = [n for n in names if n not in BUTTONS]
         if bad or len(set(names)) != len(names) or count < 1:
             why = f"unknown button {bad[0]!r}" if bad else "N < 1" if count < 1 else "twice"

@@ -46,7 +46,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import stat
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,6 +64,7 @@ from evogait.hardware.plan import (
 from evogait.robot import default_robot
 from evogait.robot.spec import RobotSpec
 from evogait.units import rad_to_ticks
+from evogait.userfile import read_bytes, shown
 
 BOM = "\ufeff"
 NUM_SLOTS = 26  # IDs 0..25; slot 0 is a dummy
@@ -89,9 +89,14 @@ MAX_TIMESTAMPS = 40_000  # of the imported gait (5 minutes at 8 ms is 37,500)
 MAX_FILE_BYTES = 4 * 1024 * 1024  # 255 full pages take about 300 kB
 SLOT_MAX = 4095  # slots of no servo of the robot (MX servos reach 4095); the robot's own
 # slots: its tick limits (AX-12: 0..1023)
-_PAGE_END = re.compile(r"^[ \t]*page_end[ \t]*\r?$", re.MULTILINE)
-_PAGE_END_BYTES = re.compile(rb"^[ \t]*page_end[ \t]*\r?$", re.MULTILINE)
-_PAGE_START_BYTES = re.compile(rb"^[ \t]*(page_begin|step=)", re.MULTILINE)
+# Lines end in LF, CRLF or CR alike (RoboPlus writes CRLF, other tools LF, old Mac ones
+# CR): ``re.MULTILINE``'s ^ and $ know only LF, so these spell the line ends out.
+LINE_END = re.compile(r"\r\n|\r|\n")
+"""The three line ends, in the order a splitter must try them."""
+_BOL, _EOL = r"(?:\A|(?<=[\r\n]))", r"(?=[\r\n]|\Z)"
+_PAGE_END = re.compile(_BOL + r"[ \t]*page_end[ \t]*" + _EOL)
+_PAGE_END_BYTES = re.compile((_BOL + r"[ \t]*page_end[ \t]*" + _EOL).encode())
+_PAGE_START_BYTES = re.compile((_BOL + r"[ \t]*(page_begin|step=)").encode())
 
 
 @dataclass(frozen=True)
@@ -154,7 +159,7 @@ def parse_motion(
         tail = text[ends[-1].end() :]
         _check_tail(tail.encode("utf-8", "replace"), source)
         text = text[: ends[-1].end()]
-    lines = text.splitlines()
+    lines = LINE_END.split(text)  # LF, CRLF and CR alike, and nothing else
     header: dict[str, str] = {}
     pages: list[MotionPage] = []
     page: dict[str, object] | None = None
@@ -346,34 +351,45 @@ def _check_tail(tail: bytes, source: str) -> None:
 def read_motion(path: str | os.PathLike[str], robot: RobotSpec | None = None) -> MotionFile:
     """Read and parse a .mtn file (UTF-8, with or without BOM) for ``robot``; see parse_motion.
 
-    Bytes after the last ``page_end`` are ignored without being decoded (stray bytes
-    of hand-edited files); the rest must be UTF-8 text.
+    Read through the one bounded reader (``evogait.userfile``): a regular file of at most
+    MAX_FILE_BYTES. Lines may end in LF, CRLF or CR. Bytes after the last ``page_end``
+    are ignored without being decoded (stray bytes of hand-edited files); the rest must
+    be UTF-8 text.
     """
-    path = Path(path)
-    try:
-        with open(path, "rb") as handle:
-            if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
-                raise MotionFileError(f"{path}: not a regular file")
-            data = handle.read(MAX_FILE_BYTES + 1)
-    except OSError as error:
-        reason = error.strerror or str(error)
-        raise MotionFileError(f"{path}: cannot read motion file: {reason}") from None
-    if len(data) > MAX_FILE_BYTES:
-        raise MotionFileError(
-            f"{path}: larger than {MAX_FILE_BYTES // (1024 * 1024)} MiB, not a motion file"
-        )
+    return motion_from_bytes(read_motion_bytes(path), shown(path), robot)
+
+
+def read_motion_bytes(path: str | os.PathLike[str]) -> bytes:
+    """The bytes of a motion file, through the one bounded reader of user files: a regular
+    file (a FIFO or device is refused before it is opened) of at most MAX_FILE_BYTES."""
+    return read_bytes(path, "motion file", MAX_FILE_BYTES, MotionFileError)
+
+
+def motion_from_bytes(
+    data: bytes, source: str = "motion file", robot: RobotSpec | None = None
+) -> MotionFile:
+    """Parse the bytes of a .mtn file (read_motion without the reading).
+
+    Args:
+      data: the file's bytes; those after the last ``page_end`` line are not decoded.
+      source: name used in error messages.
+      robot: whose servos the slots are; None = the default robot.
+
+    Returns:
+      The motion file. Raises MotionFileError naming the line and the problem.
+    """
     ends = list(_PAGE_END_BYTES.finditer(data))
     if ends:
-        _check_tail(data[ends[-1].end() :], str(path))
+        _check_tail(data[ends[-1].end() :], source)
         data = data[: ends[-1].end()]
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as error:
         raise MotionFileError(
-            f"{path}: not a motion file (not UTF-8 text: byte 0x{data[error.start]:02x} at "
+            f"{source}: not a motion file (not UTF-8 text: byte 0x{data[error.start]:02x} at "
             f"offset {error.start})"
         ) from None
-    return parse_motion(text, source=str(path), robot=robot)
+    return parse_motion(text, source=source, robot=robot)
 
 
 # ------------------------------------------------------------------- import

@@ -75,18 +75,20 @@ from evogait.hardware.mtn import (
     DEFAULT_COMPLIANCE,
     DEFAULT_INERTIAL_FORCE,
     NUM_SLOTS,
+    LINE_END,
     SPEED_RATE_MAX,
     SPEED_RATE_MIN,
     STEPS_PER_PAGE,
     MotionFile,
-    parse_motion,
-    read_motion,
+    motion_from_bytes,
+    read_motion_bytes,
 )
 from evogait.hardware.plan import keyframe_speed_shortfall
 from evogait.steer.gaitset import READY_PAGE, ROLES, STOCK_BLOCKS, GaitSet
 from evogait.steer.pieces import gait_pieces, to_ticks
 from evogait.steer.timeline import Loop, ready_pose, speed_cap_rad_s
 
+from evogait.userfile import shown
 PARTS = ("S_L", "S_R", "M_L", "M_R", "E_L", "E_R")
 """The six page pairs of a block, in page order (the pair ``k`` starts at first + 2k)."""
 STOPS = {
@@ -107,9 +109,9 @@ LOOP_KEYFRAMES = 4 * STEPS_PER_PAGE
 PAIR_STEPS = 2 * STEPS_PER_PAGE
 _FILL = 512
 """Goal of the slots of no servo where the base's page 31 has no step (the stock's)."""
-_LINE_END = re.compile(rb"\r\n|\n|\r")
-_PAGE_END_BYTES = re.compile(rb"^[ \t]*page_end[ \t]*\r?$", re.MULTILINE)
-_NAME = re.compile(r"^[ \t]*name=.*$", re.MULTILINE)
+_LINE_END = re.compile(LINE_END.pattern.encode())
+# A page's name line: LF, CRLF and CR line ends alike (as the reader splits lines).
+_NAME = re.compile(r"(?:\A|(?<=[\r\n]))[ \t]*name=[^\r\n]*")
 
 
 def stock_links(role: str) -> dict[int, tuple[int, int]]:
@@ -331,7 +333,9 @@ def motion_set(
     slots = np.asarray(spec.servo_ids)
     if slots.max() >= NUM_SLOTS:
         raise MotionFileError(f"robot {spec.name} has servo IDs a motion file cannot hold")
-    base = read_motion(base_path, spec)
+    # The base is read once, through the one bounded reader, and its bytes reused.
+    data = read_motion_bytes(base_path)
+    base = motion_from_bytes(data, shown(base_path), spec)
     if len(base.pages) < LAST_PAGE:
         raise MotionFileError(
             f"{base_path}: has {len(base.pages)} pages; a stock Type A motion file has the "
@@ -342,7 +346,6 @@ def motion_set(
         raise MotionFileError(
             f"{base_path}: enables no servo ID {', '.join(map(str, off))}, which the set moves"
         )
-    data = Path(base_path).read_bytes()
     spans = split_pages(data)
     if len(spans) != len(base.pages):
         raise MotionFileError(
@@ -415,8 +418,7 @@ def motion_set(
 def _verify(new: bytes, base: MotionFile, pages: dict[int, WrittenPage], spec, source: str):  # noqa: ANN001, ANN202
     """The new bytes parse to the base's pages but for the written ones, which hold what
     was written (the splitter and the writer checked against the reader)."""
-    ends = list(_PAGE_END_BYTES.finditer(new))  # as read_motion reads
-    motion = parse_motion(new[: ends[-1].end() if ends else None].decode("utf-8"), source, spec)
+    motion = motion_from_bytes(new, source, spec)  # as read_motion reads
     slots = np.asarray(spec.servo_ids)
 
     def same(number: int, old, page) -> bool:  # noqa: ANN001
@@ -424,7 +426,8 @@ def _verify(new: bytes, base: MotionFile, pages: dict[int, WrittenPage], spec, s
             return page.name == old.name and np.array_equal(page.poses, old.poses)
         want = pages[number]
         links = (page.next_page, page.exit_page) == (want.next_page, want.exit_page)
-        return links and np.array_equal(page.poses[:, slots], want.ticks)
+        named = page.name == old.name  # the base's own name line
+        return links and named and np.array_equal(page.poses[:, slots], want.ticks)
 
     pairs = enumerate(zip(base.pages, motion.pages, strict=False), start=1)
     if len(motion.pages) != len(base.pages) or not all(same(n, a, b) for n, (a, b) in pairs):

@@ -43,10 +43,10 @@ import numpy as np
 
 from evogait.atomic import atomic_write_text
 from evogait.errors import InputError
-from evogait.gait.file import read_text_file
 from evogait.hardware.errors import HardwareError
 from evogait.robot import ROBOTS
 from evogait.units import TICKS_MAX
+from evogait.userfile import load_json
 
 FORMAT = "evogait-recording"
 FORMAT_VERSION = 1
@@ -403,11 +403,7 @@ def save_recording(rec: Recording, path: str | Path) -> Path:
 def load_recording(path: str | Path) -> Recording:
     """Read and validate a recording file; RecordingError (one line) if it cannot be used."""
     p = Path(path)
-    text = read_text_file(p, "recording", MAX_RECORDING_BYTES, RecordingError)
-    try:
-        doc = json.loads(text)
-    except (ValueError, RecursionError) as exc:
-        raise RecordingError(f"{p}: not valid JSON: {exc}".replace("\n", " ")) from None
+    doc = load_json(p, "recording", MAX_RECORDING_BYTES, RecordingError)  # the bounded reader
     try:
         return recording_from_dict(doc)
     except RecordingError as exc:

@@ -33,7 +33,6 @@ import dataclasses
 import datetime as _dt
 import math
 import re
-import tomllib
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -374,16 +373,10 @@ def parse_robot_file(data: Any, source: str = "robot file") -> RobotFile:
 
 def load_robot_file(path: str | Path) -> RobotFile:
     """Read a robot file (TOML, at most MAX_ROBOT_FILE_BYTES); RobotFileError else."""
-    from evogait.gait.file import read_text_file
+    from evogait.userfile import load_toml
 
     p = Path(path)
-    text = read_text_file(p, "robot file", MAX_ROBOT_FILE_BYTES, RobotFileError)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise RobotFileError(f"{p}: not valid TOML: {exc}".replace("\n", " ")) from None
-    except (RecursionError, ValueError):
-        raise RobotFileError(f"{p}: not valid TOML: nested too deeply or too long") from None
+    data = load_toml(p, "robot file", MAX_ROBOT_FILE_BYTES, RobotFileError)
     return parse_robot_file(data, str(p))
 
 

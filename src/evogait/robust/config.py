@@ -25,8 +25,6 @@ Example:
 
 from __future__ import annotations
 
-import json
-import tomllib
 import typing
 from collections.abc import Mapping
 from pathlib import Path
@@ -37,8 +35,8 @@ from pydantic import AfterValidator, Field, ValidationError
 
 from evogait.errors import InputError
 from evogait.gait.base import short_repr
-from evogait.gait.file import read_text_file
 from evogait.section import Section
+from evogait.userfile import load_document
 
 COMPLIANCE_SLOPES = (2, 4, 8, 16, 32, 64, 128)
 """The AX-12's seven compliance-slope steps in ticks (fact sheet section 5)."""
@@ -208,12 +206,7 @@ def _as_given(data: Any, loc: tuple[Any, ...], fallback: Any) -> Any:
 def load_ranges(path: str | Path) -> RandomiseConfig:
     """Read a TOML (or, for a .json name, JSON) ranges file; RangesError (one line) if bad."""
     p = Path(path)
-    text = read_text_file(p, "ranges file", MAX_RANGES_BYTES, RangesError)
-    kind = "JSON" if p.suffix == ".json" else "TOML"
-    try:
-        data = json.loads(text) if kind == "JSON" else tomllib.loads(text)
-    except (ValueError, RecursionError) as exc:  # TOMLDecodeError and JSONDecodeError too
-        raise RangesError(f"{p}: not valid {kind}: {exc}".replace("\n", " ")) from None
+    data = load_document(p, "ranges file", MAX_RANGES_BYTES, RangesError)  # the bounded reader
     return parse_ranges(data, str(p))
 
 

@@ -21,14 +21,13 @@ after it; the middle four pages are the loop.
 from __future__ import annotations
 
 import os
-import tomllib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 from evogait.errors import InputError
 from evogait.gait import BUILTIN_GAITS, Gait, GaitFileError, load_gait
-from evogait.gait.file import read_text_file
+from evogait.userfile import load_toml
 
 ROLES = ("forward", "backward", "turn-left", "turn-right", "side-left", "side-right")
 """The steering roles, in the order of the stock walking blocks."""
@@ -152,11 +151,9 @@ def load_set(spec: str | os.PathLike[str]) -> GaitSet:
     path = Path(text)
     if not path.is_file():
         raise InputError(f"{text}: no such steering set (builtin, stock:FILE.mtn or a .toml)")
-    text_doc = read_text_file(path, "set file", MAX_SET_BYTES, InputError)
-    try:
-        doc = tomllib.loads(text_doc)
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{text}: not a readable TOML set file ({err})") from None
+    doc = load_toml(  # the one bounded reader: regular file, size, depth, UTF-8, numbers
+        path, "set file", MAX_SET_BYTES, InputError, syntax="not a readable TOML set file ({error})"
+    )
     unknown = set(doc) - {"base", "gaits"}
     if unknown:
         raise InputError(f"{text}: unknown keys {sorted(unknown)} (base, gaits)")

@@ -22,13 +22,11 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from evogait.errors import InputError
 from evogait.gait import BUILTIN_GAITS, Gait, GaitFileError, load_gait
-from evogait.gait.file import read_text_file
 from evogait.hardware.calibration import DEFAULT_SPEED_CAP
 from evogait.steer.gaitset import ROLES, GaitSet, load_set
 from evogait.steer.timeline import (
@@ -38,6 +36,7 @@ from evogait.steer.timeline import (
     ready_pose,
     speed_cap_rad_s,
 )
+from evogait.userfile import load_toml
 
 MAX_STEPS = 1000
 MAX_PLAN_S = 3600.0
@@ -87,12 +86,11 @@ def load_plan(path: str | os.PathLike[str]) -> DrivePlan:
     name = str(path)
     if not p.exists():
         raise InputError(f"{name}: no such plan file")
-    # The bounded reader of user files: a regular file (a FIFO would block), its size.
-    text = read_text_file(p, "plan file", MAX_PLAN_BYTES, InputError)
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{name}: not a readable TOML plan ({err})") from None
+    # The one bounded reader of user files: a regular file (a FIFO would block), its
+    # size, its depth, UTF-8, numbers.
+    doc = load_toml(
+        p, "plan file", MAX_PLAN_BYTES, InputError, syntax="not a readable TOML plan ({error})"
+    )
     unknown = set(doc) - {"set", "via_ready", "speed_cap", "steps"}
     if unknown:
         raise InputError(

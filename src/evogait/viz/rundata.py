@@ -9,7 +9,6 @@ numbers the run saw.
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -20,7 +19,8 @@ import numpy as np
 
 from evogait.errors import InputError
 from evogait.evolve.config import RunConfig
-from evogait.gait import Gait, GaitFileError, load_gait
+from evogait.gait import BUILTIN_GAITS, Gait, GaitFileError, gait_from_dict, load_gait
+from evogait.gait.file import read_gait_document
 from evogait.robot.params import RobotParams
 from evogait.sim.trajectory import Trajectory
 
@@ -174,12 +174,13 @@ def _stage_bests(run_dir: Path, cfg: RunConfig, notes: list[str]) -> list[GaitEn
         if k != len(out) + 1 or k > len(cfg.stages):
             notes.append(f"{path.name}: ignored (stages must be 1, 2, ... in order)")
             break
-        try:
-            gait = load_gait(path)
-            meta = json.loads(path.read_text()).get("meta") or {}
-        except (GaitFileError, json.JSONDecodeError, OSError) as exc:
+        try:  # read once, through the one bounded reader, and validated
+            document = read_gait_document(path)
+            gait = gait_from_dict(document, source=str(path))
+        except GaitFileError as exc:
             notes.append(f"{path.name}: unreadable ({str(exc)[:120]})")
             break
+        meta = document.get("meta") or {}
         mass = float(meta.get("mass_kg", cfg.stages[k - 1].mass_kg))
         out.append(
             GaitEntry(
@@ -340,16 +341,20 @@ def load_gait_spec(spec: str) -> tuple[Gait, float | None]:
 
     Raises RunReadError (one line) for a bad name or file.
     """
+    path = Path(spec)
+    document = None
     try:
-        gait = load_gait(spec)
+        if spec in BUILTIN_GAITS or not path.is_file():
+            gait = load_gait(spec)  # a built-in, or the one-line "no such gait file"
+        else:  # read once, through the one bounded reader, and validated
+            document = read_gait_document(path)
+            gait = gait_from_dict(document, source=str(path))
     except GaitFileError as exc:
         raise RunReadError(str(exc)) from None
     mass = None
-    path = Path(spec)
-    if path.is_file():
-        try:
-            meta = json.loads(path.read_text()).get("meta") or {}
-            mass = float(meta["mass_kg"]) if "mass_kg" in meta else None
-        except (ValueError, TypeError, AttributeError):
-            mass = None
+    meta = (document.get("meta") or {}) if isinstance(document, dict) else {}
+    try:
+        mass = float(meta["mass_kg"]) if "mass_kg" in meta else None
+    except (ValueError, TypeError):
+        mass = None
     return gait, mass
