@@ -1,8 +1,11 @@
-"""Train Stable-Baselines3 PPO on evogait/BioloidWalk-v0 for a few thousand steps.
+"""Train Stable-Baselines3 PPO on evogait/BioloidWalk-v1 for a few thousand steps.
 
 Needs the ``rl`` extra (``pip install 'evogait[rl]'``: stable-baselines3 and torch).
 
     python examples/train_ppo.py --timesteps 4096 --out ppo_bioloid.zip
+
+``--env evogait/BioloidWalk-v0`` trains on the normalised actions of v0 instead (v1's
+offsets about the standing pose: a zero action stands).
 
 Prints the wall time, the mean return of the training episodes and one deterministic
 evaluation episode (its return, dx and whether it fell). A few thousand steps only
@@ -18,7 +21,9 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import evogait.envs  # noqa: F401 - registers evogait/BioloidWalk-v0
+import evogait.envs  # noqa: F401 - registers evogait/BioloidWalk-v0 and -v1
+
+ENV_ID = "evogait/BioloidWalk-v1"
 
 
 def train(
@@ -28,13 +33,14 @@ def train(
     ranges: str | None = None,
     n_steps: int = 512,
     out: str | None = None,
+    env_id: str = ENV_ID,
 ) -> dict:
     """Train PPO; return {'wall_s', 'timesteps', 'train_episodes', 'train_return_mean',
     'eval_return', 'eval_dx_m', 'eval_fell'}."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.monitor import Monitor
 
-    env = Monitor(gym.make("evogait/BioloidWalk-v0", duration_s=duration_s, ranges=ranges))
+    env = Monitor(gym.make(env_id, duration_s=duration_s, ranges=ranges))
     model = PPO(
         "MlpPolicy",
         env,
@@ -79,8 +85,11 @@ def main() -> None:
     parser.add_argument("--ranges", default=None, help="randomise: default, field or a file")
     parser.add_argument("--n-steps", type=int, default=512, help="PPO rollout length")
     parser.add_argument("--out", default=None, help="save the policy here (.zip)")
+    parser.add_argument("--env", default=ENV_ID, help="environment id (default: %(default)s)")
     args = parser.parse_args()
-    result = train(args.timesteps, args.seed, args.duration, args.ranges, args.n_steps, args.out)
+    result = train(
+        args.timesteps, args.seed, args.duration, args.ranges, args.n_steps, args.out, args.env
+    )
     print(json.dumps(result))
 
 

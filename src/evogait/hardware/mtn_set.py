@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -440,10 +441,12 @@ def write_motion_set(
     calibration: Calibration,
     out: str | os.PathLike[str],
     force: bool = False,
+    inputs: Iterable[str | os.PathLike[str]] = (),
 ) -> tuple[Path, MotionSet]:
-    """Write ``motion_set`` to ``out`` atomically; never onto the base (or without
-    ``force`` onto any existing file)."""
-    path = check_output(out, force=force, inputs=[base_path])
+    """Write ``motion_set`` to ``out`` atomically; never onto the base, a file the set
+    was read from (``GaitSet.files``) or another of ``inputs`` (or without ``force``
+    onto any existing file)."""
+    path = check_output(out, force=force, inputs=[base_path, *gaits.files, *inputs])
     result = motion_set(base_path, gaits, calibration)
     try:
         atomic_write_bytes(path, result.data)
