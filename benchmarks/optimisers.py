@@ -26,7 +26,11 @@ current evogait refuses (the oscillator genome, ``[search.period]``, a random st
 CMA-ES before they are merged), is skipped with a printed note. Runs live in
 ``<out>/<task>/<strategy>/seed<k>``: finished runs are read, not run again, and
 unfinished ones resume, so an interrupted benchmark continues where it stopped when the
-same command is run again.
+same command is run again. ``<out>/summary.json`` and the default plot
+``<out>/optimisers.png`` are the benchmark's own and are written again each time; a
+``--plot`` file elsewhere follows the one output rule (``evogait.outputs``): an existing
+one is replaced only with ``--force``, and neither it nor ``<out>`` may lie in the tree of
+a run directory.
 
 Runtime. Before starting it plays one rollout per task (one core) and prints the
 expected wall time. A 5-cycle thesis rollout (59 s simulated) takes ~0.6 s of one core
@@ -47,7 +51,7 @@ generation waits for its slowest rollout and runs go one after another, use ~136
 Run: python benchmarks/optimisers.py [--tasks thesis_058,thesis_17,...]
          [--strategies thesis_ga,cmaes,nsga2] [--seeds 5] [--population 16]
          [--generations 10] [--workers 2] [--backend threads] [--out runs/optimisers]
-         [--target TASK=VALUE ...] [--plot FILE.png] [--cycles N] [--duration S]
+         [--target TASK=VALUE ...] [--plot FILE.png [--force]] [--cycles N] [--duration S]
 """
 
 from __future__ import annotations
@@ -67,6 +71,8 @@ from evogait.errors import EvogaitError, InputError
 from evogait.evolve import STRATEGIES
 from evogait.evolve.config import ConfigError, RunConfig, parse_config
 from evogait.evolve.rundir import LOG, load_run_config, read_rows
+from evogait.outputs import OutputError, check_output
+from evogait.outputs import run_dir_of as run_tree_of
 
 OPTIMISERS = tuple(name for name in STRATEGIES if name != "repertoire")
 """The strategies this benchmark compares: the repertoire fills a grid of behaviours
@@ -485,6 +491,7 @@ def build_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="target fitness of a task (default: the thesis GA's median final best)",
     )  # fmt: skip
     ap.add_argument("--plot", default=None, help="PNG file (default: <out>/optimisers.png)")
+    ap.add_argument("--force", action="store_true", help="replace an existing --plot file")
     ap.add_argument("--cycles", type=int, default=None, help="trial runs: cycles per rollout")
     ap.add_argument("--duration", type=float, default=None, help="trial runs: s per rollout")
     args = ap.parse_args(argv)
@@ -511,6 +518,7 @@ def main(argv: list[str] | None = None) -> int:
                     f"(compared here: {', '.join(OPTIMISERS)})"
                 )
         targets = parse_targets(args.target, tasks)
+        check_outputs(args, out)  # before any rollout
         return _benchmark(args, out, tasks, strategies, targets)
     except EvogaitError as exc:
         print(f"optimisers.py: error: {exc}", file=sys.stderr)
@@ -518,6 +526,27 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted; run the same command again to continue", file=sys.stderr)
         return 130
+
+
+def check_outputs(args: argparse.Namespace, out: Path) -> None:
+    """The one output rule for what the benchmark writes, before it runs anything.
+
+    ``<out>`` (the runs' folder) and its own summary.json and default plot may not lie in
+    a run directory's tree; an explicit ``--plot`` file is refused if it exists without
+    ``--force``, and never lies in a run's tree (its own runs' included).
+
+    Args:
+      args: the parsed command line.
+      out: the ``--out`` folder.
+    """
+    run = run_tree_of(out / "summary.json")
+    if run is not None:
+        raise OutputError(f"--out {out} lies among the files of run directory {run}")
+    for path in (out / "summary.json", out / "optimisers.png"):
+        if path.parent.is_dir():
+            check_output(path, force=True)
+    if args.plot is not None:
+        check_output(args.plot, force=args.force)
 
 
 def _benchmark(args, out: Path, tasks, strategies, targets) -> int:

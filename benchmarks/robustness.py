@@ -41,10 +41,11 @@ and helps neither `fast` nor the speeds.
 
 Run: python benchmarks/robustness.py [--trials 100] [--mass 1.7] [--seed 0]
          [--ranges default,field] [--cycles 5 | --duration 20] [--balance [on|both]]
-         [--json] [--plot DIR [--reference NAME]] [GAIT ...] [--gait NAME=SPEC ...]
+         [--json] [--plot DIR [--reference NAME] [--force]] [GAIT ...] [--gait NAME=SPEC ...]
 
 ``--plot DIR`` also draws each row's median against its p10 speed, a panel per range set
-(``DIR/robustness_speeds.png`` and ``.svg``); ``--reference NAME`` draws issue 23's bars
+(``DIR/robustness_speeds.png`` and ``.svg``; existing figures are replaced only with
+``--force``, and never in a run directory's tree); ``--reference NAME`` draws issue 23's bars
 against that row (1.5x its median, its p10) and shades where a walk meets both.
 """
 
@@ -261,6 +262,11 @@ BAR_MEDIAN_FACTOR = 1.5
 """Issue 23's median bar: at least this times the reference walk's median speed."""
 
 
+FIGURE_STEM = "robustness_speeds"
+FIGURE_SUFFIXES = (".png", ".svg")
+"""``--plot DIR`` writes ``DIR/robustness_speeds.png`` and ``.svg``."""
+
+
 def plot(rows: list[dict], out_dir: str | Path, reference: str | None = None) -> list[Path]:
     """``speeds_figure`` written as ``robustness_speeds.png`` and ``.svg`` in ``out_dir``.
 
@@ -272,7 +278,7 @@ def plot(rows: list[dict], out_dir: str | Path, reference: str | None = None) ->
     from evogait.viz.plots import save_figure
 
     fig = speeds_figure(rows, reference)
-    paths = save_figure(fig, out_dir, "robustness_speeds")
+    paths = save_figure(fig, out_dir, FIGURE_STEM)
     plt.close(fig)
     return paths
 
@@ -367,6 +373,7 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=None, help="threads (default: per core)")
     ap.add_argument("--json", action="store_true", help="print the rows as JSON")
     ap.add_argument("--plot", metavar="DIR", help="also draw median against p10 speed in DIR")
+    ap.add_argument("--force", action="store_true", help="with --plot: replace its figures")
     ap.add_argument(
         "--reference", metavar="NAME", help="with --plot: draw issue 23's bars against this row"
     )
@@ -383,8 +390,10 @@ def main() -> int:
             raise InputError(f"--reference: no row named {args.reference!r}")
         if args.reference is not None and args.plot is None:
             raise InputError("--reference: draws on the plot; give --plot DIR too")
-        if args.plot is not None:
+        if args.plot is not None:  # the one output rule, for both figures, before any work
             check_output(args.plot, folder=True)
+            for suffix in FIGURE_SUFFIXES:
+                check_output(Path(args.plot) / f"{FIGURE_STEM}{suffix}", force=args.force)
         sets = range_sets(args.ranges)
         rows = [
             row(spec, args, ranges, name=name, ranges_name=set_name, balance=bal)

@@ -193,6 +193,8 @@ def _drive_sim(
     params = robot_params(mass, preset_name, robot, servo)
     ranges = resolve_ranges(ranges_file)
     gaits = load_set(set_spec)
+    if video_path is not None:  # the files the set was read from are inputs too
+        check_output(video_path, force=force, inputs=[*inputs, *map(str, gaits.files)])
     effects = measure_effects(gaits, params)
     robots = trial_robots(params, trials, seed, ranges)
     num_workers = workers or min(len(robots), os.cpu_count() or 1)

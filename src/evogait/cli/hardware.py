@@ -21,7 +21,7 @@ from evogait.cli.common import (
     robot_option,
     warn,
 )
-from evogait.cli.run import BalanceType
+from evogait.cli.run import BalanceType, flag_inputs
 from evogait.errors import InputError
 from evogait.robot import ROBOTS
 
@@ -191,7 +191,7 @@ def export(
         return
     if gait_spec is None:
         raise InputError("give a GAIT to export, or a steering set with --set SPEC")
-    inputs = [p for p in (gait_spec, calibration_path) if p]
+    inputs = [p for p in (gait_spec, calibration_path, *flag_inputs()) if p]
     check_output(out, force=force, folder=fmt == "cm530-c", inputs=inputs)  # before any work
     gait = load_gait(gait_spec)
     calibration = load_calibration(calibration_path, gait.spec)
@@ -204,7 +204,7 @@ def export(
         name = _gait_name(gait_spec)
         motion = motion_export(gait, calibration, steps, first_page, name[:32], clamp)
         _warn(motion.num_clamped, motion.speed_warning)
-        path = write_text_atomic(out, motion.text, force=force)
+        path = write_text_atomic(out, motion.text, force=force, inputs=inputs)
         click.echo(f"wrote {path}")
         return
     from evogait.hardware.cm530 import write_cm530_project
@@ -217,7 +217,7 @@ def export(
     _warn(plan.num_clamped, speed_shortfall(plan))
     _balance_step_warning(balance, step_ms)
     folder = write_cm530_project(
-        plan, out, gait_name=_gait_name(gait_spec), force=force, balance=balance
+        plan, out, gait_name=_gait_name(gait_spec), force=force, balance=balance, inputs=inputs
     )
     click.echo(
         f"wrote {folder} ({plan.num_steps} steps per {plan.period_s:.3f} s cycle"
@@ -308,21 +308,25 @@ def _export_set(
         raise InputError("--speed and --step-ms apply to cm530-c only")
     spec_file = set_spec[len("stock:") :] if set_spec.startswith("stock:") else set_spec
     inputs = [p for p in (base_path, calibration_path, spec_file) if p and p != "builtin"]
+    inputs += flag_inputs()
     check_output(out, force=force, folder=fmt == "cm530-c", inputs=inputs)  # before any work
     gaits = load_set(set_spec)
+    inputs += [str(p) for p in gaits.files]  # its stock: base and gait files, read from it
+    check_output(out, force=force, folder=fmt == "cm530-c", inputs=inputs)
     calibration = load_calibration(calibration_path, gaits.spec)
     if fmt == "cm530-c":
         from evogait.hardware.cm530_set import write_cm530_set_project
 
         _balance_step_warning(balance, step_ms)
         folder, summary = write_cm530_set_project(
-            gaits, calibration, out, speed=speed, step_ms=step_ms, force=force, balance=balance
-        )
+            gaits, calibration, out, speed=speed, step_ms=step_ms, force=force, balance=balance,
+            inputs=inputs,
+        )  # fmt: skip
         click.echo(f"wrote {folder}: {summary}")
         return
     from evogait.hardware.mtn_set import write_motion_set
 
-    path, result = write_motion_set(base_path, gaits, calibration, out, force=force)
+    path, result = write_motion_set(base_path, gaits, calibration, out, force=force, inputs=inputs)
     for line in result.warnings:
         warn(line)
     click.echo(f"wrote {path}: {result.summary}")

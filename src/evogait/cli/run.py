@@ -62,6 +62,17 @@ _BALANCE_NUMBERS = {
 }
 
 
+INPUT_FILES = "evogait.input_files"
+"""``click.Context.meta`` key: files a flag's type read (a command's inputs, never outputs)."""
+
+
+def flag_inputs() -> list[str]:
+    """The files the flags of the running command read (``--balance FILE.toml``), which
+    are its inputs as its arguments are; empty outside a command."""
+    ctx = click.get_current_context(silent=True)
+    return list(ctx.meta.get(INPUT_FILES, ())) if ctx is not None else []
+
+
 class BalanceType(click.ParamType):
     """``--balance``: on, off, four gains, NAME=VALUE pairs or a [balance] file.
 
@@ -80,9 +91,12 @@ class BalanceType(click.ParamType):
             return BalanceConfig()
         if text.endswith((".toml", ".json")):
             try:
-                return load_balance(text)
+                loaded = load_balance(text)
             except InputError as exc:
                 self.fail(str(exc), param, ctx)
+            if ctx is not None:
+                ctx.meta.setdefault(INPUT_FILES, []).append(text)
+            return loaded
         parts = [part.strip() for part in text.split(",")]
         if all("=" in part for part in parts):
             table: dict = {}

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Iterable
 from importlib import resources
 from importlib.resources.abc import Traversable
 from pathlib import Path
@@ -311,6 +312,7 @@ def write_cm530_project(
     gait_name: str = "gait",
     force: bool = False,
     balance: BalanceConfig | None = None,
+    inputs: Iterable[str | os.PathLike[str]] = (),
 ) -> Path:
     """Write the CM-530 project into ``out_dir`` (all files or none).
 
@@ -321,6 +323,7 @@ def write_cm530_project(
       force: replace files of the same names in an existing folder.
       balance: the gyro balance (None or not enabled: the program without it, byte for
         byte).
+      inputs: the files the command read; no file of the project may be one of them.
 
     Returns:
       The folder. Raises OutputExistsError if it holds project files and not force,
@@ -333,4 +336,4 @@ def write_cm530_project(
             "times: use a smaller `step_ms`"
         )
     files = cm530_project_files(plan, gait_name, balance)
-    return write_tree_atomic(out_dir, files, force=force)
+    return write_tree_atomic(out_dir, files, force=force, inputs=inputs)

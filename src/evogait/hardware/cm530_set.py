@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass
 from importlib import resources
 from importlib.resources.abc import Traversable
@@ -350,6 +351,7 @@ def write_cm530_set_project(
     step_ms: float | None,
     force: bool,
     balance: BalanceConfig | None = None,
+    inputs: Iterable[str | os.PathLike[str]] = (),
 ) -> tuple[Path, str]:
     """Write the steering program for ``gaits`` into folder ``out`` (all files or none).
 
@@ -361,13 +363,16 @@ def write_cm530_set_project(
       step_ms: wanted time between rows (None: 24 ms).
       force: replace files of the same names in an existing folder.
       balance: the gyro balance (None or not enabled: the program without it).
+      inputs: the files the command read besides the set's own (``GaitSet.files``); no
+        file of the project may be one of them.
 
     Returns:
-      (the folder, a one-line summary). Raises OutputExistsError, LimitError or
-      HardwareError (nothing written).
+      (the folder, a one-line summary). Raises OutputExistsError, OutputError,
+      LimitError or WriteError (nothing written).
     """
     tables = steer_tables(gaits, calibration, speed, step_ms)
-    folder = write_tree_atomic(out, cm530_set_project_files(tables, balance), force=force)
+    files = cm530_set_project_files(tables, balance)
+    folder = write_tree_atomic(out, files, force=force, inputs=[*gaits.files, *inputs])
     per_role = ", ".join(f"{role} {int(tables.rows[r].sum())}" for r, role in enumerate(ROLES))
     summary = (
         f"steering set {tables.name}, {tables.num_rows} rows ({per_role}), "

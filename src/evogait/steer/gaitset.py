@@ -74,11 +74,13 @@ MAX_SET_BYTES = 64 * 1024
 
 @dataclass(frozen=True, eq=False)
 class GaitSet(Mapping[str, Gait]):
-    """Role -> gait for every one of ``ROLES``; ``sources`` says where each came from."""
+    """Role -> gait for every one of ``ROLES``; ``sources`` says where each came from,
+    ``files`` which files it was read from (a command's inputs, never its outputs)."""
 
     gaits: Mapping[str, Gait]
     sources: Mapping[str, str]
     name: str = "set"
+    files: tuple[Path, ...] = ()
 
     def __post_init__(self) -> None:
         missing = [r for r in ROLES if r not in self.gaits]
@@ -138,7 +140,7 @@ def stock_set(path: str | os.PathLike[str]) -> GaitSet:
     sources = {
         role: f"{Path(path).name} pages {b.loop[0]}-{b.loop[1]}" for role, b in STOCK_BLOCKS.items()
     }
-    return GaitSet(gaits, sources, name=f"stock:{Path(path).name}")
+    return GaitSet(gaits, sources, name=f"stock:{Path(path).name}", files=(Path(path),))
 
 
 def load_set(spec: str | os.PathLike[str]) -> GaitSet:
@@ -171,6 +173,7 @@ def load_set(spec: str | os.PathLike[str]) -> GaitSet:
     if not isinstance(table, dict):
         raise InputError(f"{text}: [gaits] must be a table of role = gait")
     gaits, sources = dict(base.gaits), dict(base.sources)
+    files = [path, *base.files]
     for role, gspec in table.items():
         if role not in ROLES:
             raise InputError(f"{text}: unknown role {role!r} in [gaits] ({', '.join(ROLES)})")
@@ -182,4 +185,6 @@ def load_set(spec: str | os.PathLike[str]) -> GaitSet:
         except GaitFileError as err:
             raise InputError(f"{text}: [gaits] {role}: {err}") from None
         sources[role] = gspec
-    return GaitSet(gaits, sources, name=path.name)
+        if gspec not in BUILTIN_GAITS:
+            files.append(Path(ref))
+    return GaitSet(gaits, sources, name=path.name, files=tuple(files))

@@ -239,15 +239,16 @@ def is_report_folder(out: Path) -> bool:
     return (out / "index.html").is_file() and isinstance(data, dict) and "table" in data
 
 
-def prepare_dir(out: Path, force: bool = False) -> None:
+def prepare_dir(out: Path, force: bool = False, report_of: Path | None = None) -> None:
     """Create ``out``; remove what an earlier report wrote there (and nothing else).
 
     The folder follows the one output rule (evogait.outputs): never a run directory,
-    never among its files. Files of the report's names that are not an earlier report
+    never in its tree, but for the own report folder of ``report_of`` (the run that
+    ``report`` reports on). Files of the report's names that are not an earlier report
     (index.html and data.json of one) are refused without ``force``; other files are
     left alone.
     """
-    check_output(out, folder=True)
+    check_output(out, folder=True, report_of=report_of)
     stale = [out / f"{s}.{ext}" for s in FIGURE_STEMS for ext in ("png", "svg")]
     stale += [out / n for n in ("video.mp4", "index.html", "data.json", ICON_NAME)]
     stale += [p for pattern in _GAIT_COPIES for p in (out / "gaits").glob(pattern)]

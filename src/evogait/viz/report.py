@@ -180,7 +180,8 @@ def build_report(
     run = load_run(run_dir, allow_pickle=allow_pickle)
     ranges, own_ranges = run_ranges(run) if robustness_trials else (None, False)
     out = Path(out_dir) if out_dir is not None else run.run_dir / "report"
-    prepare_dir(out, force or out_dir is None)  # RUN_DIR/report is the report's own
+    # RUN_DIR/report is the report's own: the one folder of a run's tree it may write.
+    prepare_dir(out, force or out_dir is None, report_of=run.run_dir)
     cfg = run.config
     entries, pairs = _run_entries(run)
     step(progress_fn, "simulate gaits", 0, len(entries))
