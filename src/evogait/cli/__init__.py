@@ -19,6 +19,7 @@ import warnings
 import click
 
 from evogait.cli import drive, front, hardware, identify, repertoire, results, robust, run
+from evogait.cli.common import shown_value
 from evogait.errors import EvogaitError
 
 
@@ -50,7 +51,7 @@ class _Group(click.Group):
         except OSError as exc:  # full disk, read-only folder, ...: the writes are atomic
             if exc.errno == errno.EPIPE:
                 raise  # click's own handling: a closed pipe ends quietly
-            where = f"{exc.filename}: " if exc.filename else ""
+            where = f"{shown_value(str(exc.filename), quote=False)}: " if exc.filename else ""
             message = f"{where}{exc.strerror or exc}; files already written are intact"
             raise _Failure(message, 2) from None
 
@@ -78,6 +79,16 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
     click.echo(f"evogait: warning: {message}", err=True)
 
 
+LONGEST_WORD = 160
+"""A run of more characters without a space in an error line (a 5,000-character value
+that some message repeats whole) is cut to its start and its length."""
+
+
+def _shortened(message: str) -> str:
+    """``message`` with each word longer than LONGEST_WORD cut (``shown_value``)."""
+    return re.sub(rf"\S{{{LONGEST_WORD + 1},}}", lambda m: shown_value(m[0], quote=False), message)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: runs the CLI and returns its exit status (0, 2 bad input, 130 Ctrl-C)."""
     args = sys.argv[1:] if argv is None else argv
@@ -88,6 +99,6 @@ def main(argv: list[str] | None = None) -> int:
         click.echo("evogait: aborted", err=True)
         return 130
     except click.ClickException as exc:
-        click.echo(f"evogait: error: {exc.format_message()}", err=True)
+        click.echo(f"evogait: error: {_shortened(exc.format_message())}", err=True)
         return 130 if exc.exit_code == 130 else 2
     return code if isinstance(code, int) else 0

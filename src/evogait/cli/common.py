@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple, NoReturn
@@ -12,6 +13,7 @@ import click
 
 from evogait.errors import InputError
 from evogait.evaluate.config import MAX_WORKERS
+from evogait.gait.base import short_repr
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
 from evogait.robot.file import RobotFile, RobotModel, load_robot_file
 from evogait.robot.params import PRESETS_KG, SERVO_MODELS, RobotParams
@@ -50,17 +52,44 @@ class Number(click.ParamType):
             try:
                 number = int(text, 10) if self.kind is int else float(text)
             except ValueError:
+                if self.kind is int and _DIGITS.fullmatch(text):  # past int()'s 4300 digits
+                    outside = f"{shown_value(text, quote=False)} is outside {self._bounds()}"
+                    self.fail(outside, param, ctx)
                 what = "a whole number" if self.kind is int else "a number"
-                self.fail(f"{text[:40]!r} is not {what}", param, ctx)
+                self.fail(f"{shown_value(text)} is not {what}", param, ctx)
             except OverflowError:
-                self.fail(f"{text[:40]!r} is out of range", param, ctx)
+                self.fail(f"{shown_value(text)} is out of range", param, ctx)
         if self.kind is float and not math.isfinite(number):
-            self.fail(f"{value!r} is not a finite number", param, ctx)
+            self.fail(f"{shown_value(value)} is not a finite number", param, ctx)
         low = self.lo is not None and number < self.lo
         if low or (self.hi is not None and number > self.hi):
-            shown = str(value)[:40]
-            self.fail(f"{shown} is outside {self._bounds()}", param, ctx)
+            self.fail(f"{shown_value(value, quote=False)} is outside {self._bounds()}", param, ctx)
         return number
+
+
+_DIGITS = re.compile(r"[+-]?[0-9][0-9_]*")
+SHOWN_CHARS = 40
+"""The most characters of a flag's value an error message repeats."""
+
+
+def shown_value(value: Any, quote: bool = True) -> str:
+    """A flag's value as an error message repeats it: at most SHOWN_CHARS characters,
+    and the length of a longer one (``'99999999...' (5000 characters)``).
+
+    Args:
+      value: the value as given (a string) or as parsed (a number of any size).
+      quote: quote a string as repr() does ('x'); False: as given (1e9 is outside ...).
+
+    Returns:
+      The text to put in the message.
+    """
+    if not isinstance(value, (str, float)):
+        return short_repr(value, SHOWN_CHARS)  # an int of any size: no str() of it
+    text = str(value)
+    shown = repr(text) if quote else text
+    if len(shown) <= SHOWN_CHARS:
+        return shown
+    return f"{shown[: SHOWN_CHARS - 3]}... ({len(text)} characters)"
 
 
 FLOAT = Number(float)
@@ -134,6 +163,14 @@ class RobotChoice(NamedTuple):
         return RobotModel() if self.file is None else self.file.model
 
 
+def _exists(path: str) -> bool:
+    """Path(path).exists(), False for a name no path can have (too long, say)."""
+    try:
+        return Path(path).exists()
+    except (OSError, ValueError):
+        return False
+
+
 class RobotType(click.ParamType):
     """A registry robot name or the path of a robot file (TOML, robot/file.py)."""
 
@@ -144,14 +181,15 @@ class RobotType(click.ParamType):
             return value
         if value in ROBOTS:
             return RobotChoice(value)
-        if value.endswith(".toml") or Path(value).exists():
+        if value.endswith(".toml") or _exists(value):
             try:
                 rf = load_robot_file(value)
             except InputError as exc:
                 self.fail(str(exc), param, ctx)
             return RobotChoice(rf.robot, rf)
         self.fail(
-            f"{value!r} is neither a robot ({', '.join(ROBOTS)}) nor a robot file (.toml)",
+            f"{shown_value(value)} is neither a robot ({', '.join(ROBOTS)}) nor a robot file "
+            "(.toml)",
             param,
             ctx,
         )
@@ -171,7 +209,9 @@ def robot_params(
         raise InputError("give either --mass or --preset, not both")
     if preset_name is not None:
         if preset_name not in presets:
-            raise InputError(f"unknown preset {preset_name!r}; choose one of: {', '.join(presets)}")
+            raise InputError(
+                f"unknown preset {shown_value(preset_name)}; choose one of: {', '.join(presets)}"
+            )
         kg = presets[preset_name]
     else:
         kg = presets["vrep"] if mass is None else options(mass=mass).mass_kg

@@ -24,6 +24,7 @@ from evogait.cli.common import (
     robot_option,
     robot_params,
     servo_option,
+    shown_value,
     workers_option,
 )
 from evogait.cli.hardware import _baud_option, _calibration_option, _latency_option
@@ -55,7 +56,7 @@ class GoalType(click.ParamType):
         parts = str(value).split(",")
         if len(parts) != 2:
             self.fail(
-                f"{str(value)[:40]!r} is not X,Y (two numbers in m, e.g. 1.5,1.0)", param, ctx
+                f"{shown_value(str(value))} is not X,Y (two numbers in m, e.g. 1.5,1.0)", param, ctx
             )
         return tuple(self._number.convert(p, param, ctx) for p in parts)
 
