@@ -224,8 +224,16 @@ def file_writers(run: Path, i: dict[str, Path]) -> dict[str, tuple[str, list]]:
         "export gait": (".mtn", ["export", i["g.json"], "--format", "mtn", "--out"]),
         "export mtn-set": (
             ".mtn",
-            ["export", "--set", i["set.toml"], "--format", "mtn-set", "--base", i["base.mtn"],
-             "--out"],
+            [
+                "export",
+                "--set",
+                i["set.toml"],
+                "--format",
+                "mtn-set",
+                "--base",
+                i["base.mtn"],
+                "--out",
+            ],
         ),  # fmt: skip
         "import": (".json", ["import", i["base.mtn"], "--pages", "36-39", "--out"]),
         "record": (".json", ["record", i["g.json"], "--port", port, "--out"]),
@@ -243,8 +251,14 @@ def file_writers(run: Path, i: dict[str, Path]) -> dict[str, tuple[str, list]]:
 
 FOLDER_WRITERS = {
     "export cm530-c": lambda i: ["export", i["g.json"], "--format", "cm530-c", "--out"],
-    "export --set cm530-c": lambda i: ["export", "--set", i["set.toml"], "--format", "cm530-c",
-                                       "--out"],  # fmt: skip
+    "export --set cm530-c": lambda i: [
+        "export",
+        "--set",
+        i["set.toml"],
+        "--format",
+        "cm530-c",
+        "--out",
+    ],  # fmt: skip
     "report": lambda i: ["report", "RUN", "--no-video", "--out"],
     "compare": lambda i: ["compare", "RUN", "--out"],
     "evolve": lambda i: ["evolve", "--out"],
