@@ -133,7 +133,15 @@ class TickMatrix:
         return (len(self.template.motor_ids) + extra, self.num_timestamps)
 
     def encode(self, gait: Gait) -> np.ndarray:
-        """Genome of a gait (sampled at ``num_timestamps``)."""
+        """Genome of a gait (sampled at ``num_timestamps``), its rows in the template's
+        servo order; servos the template drives and the gait does not stand still where
+        the gait holds them (``oscillator.with_driven``).
+
+        Raises ValueError if ``gait`` drives a servo the template does not."""
+        if tuple(gait.motor_ids) != tuple(self.template.motor_ids):
+            from evogait.evolve.oscillator import with_driven
+
+            gait = with_driven(gait, tuple(self.template.motor_ids))
         genome = genome_of(gait, self.num_timestamps)
         if self.timebase is None:
             return genome

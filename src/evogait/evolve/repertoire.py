@@ -244,15 +244,54 @@ class Repertoire:
         self._problem = problem
 
     def seed_genomes(self, base: np.ndarray) -> np.ndarray:
-        """(S, 1, N): the start gait's genome ``base`` and each of ``seeds``, encoded."""
+        """(S, 1, N): the start gait's genome ``base`` and each of ``seeds``, encoded.
+
+        Raises ConfigError (one line naming ``search.repertoire.seeds``) for a seed that
+        cannot be read, is for a robot whose servos differ, or drives servos the genome
+        does not."""
         out = [np.asarray(base, dtype=np.float64)]  # (1, N) oscillator, (M, T) matrix
         if self.rep.seeds:
-            from evogait.gait import load_gait
-
             if self._problem is None:
                 raise ValueError("repertoire seeds need the run's problem (use_problem)")
-            out += [self._problem.encode(load_gait(name)) for name in self.rep.seeds]
+            out += [self._seed_genome(name, out[0].shape) for name in self.rep.seeds]
         return np.stack(out)
+
+    def _seed_genome(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
+        """One seed gait, read and encoded in the run's genome of ``shape``."""
+        from dataclasses import replace
+
+        from evogait.evolve.config import ConfigError
+        from evogait.gait import GaitFileError, load_gait
+
+        key = "search.repertoire.seeds"
+        try:
+            gait = load_gait(name)
+        except GaitFileError as exc:
+            raise ConfigError(f"{key}: {exc}") from None
+        template = self._problem.template
+        if gait.robot != template.robot:
+            if not gait.spec.shares_servos(template.spec):
+                raise ConfigError(
+                    f"{key}: {name}: a gait for {gait.robot}, whose servos differ from "
+                    f"{template.robot}'s"
+                )
+            gait = replace(gait, robot=template.robot)
+        extra = sorted(set(gait.motor_ids) - set(template.motor_ids))
+        if extra:
+            raise ConfigError(
+                f"{key}: {name} drives servo(s) {extra} that the genome does not "
+                f"(it drives {sorted(template.motor_ids)}: the start gait's servos and "
+                "search.oscillator.drive)"
+            )
+        try:
+            genome = np.asarray(self._problem.encode(gait), dtype=np.float64)
+        except ValueError as exc:
+            raise ConfigError(f"{key}: {name}: {exc}") from None
+        if genome.shape != shape:
+            raise ConfigError(
+                f"{key}: {name}: its genome has shape {genome.shape}, the run's {shape}"
+            )
+        return genome
 
     def initial_population(self, rng: np.random.Generator, base: np.ndarray) -> np.ndarray:
         """Generation 0: the S seed genomes (``seed_genomes``), then perturbations of them

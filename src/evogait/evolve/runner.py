@@ -67,7 +67,38 @@ WarnFn = Callable[[str], None]
 
 
 def create_run(cfg: RunConfig, run_dir: Path, *, allow_pickle: bool = False) -> Path:
-    """Make a new run directory (``rundir.make_run_dir``) once its inputs are checked."""
+    """Make a new run directory (``rundir.make_run_dir``) once its inputs are checked:
+    every file the config names is read and found consistent first (``check_inputs``),
+    so a bad one is refused (ConfigError, one line) before the directory exists. A run
+    is never made in the tree of another run directory (``outputs.run_dir_of``)."""
+    from evogait.outputs import run_dir_of
+
+    outer = run_dir_of(run_dir)
+    if outer is not None:
+        raise RunDirError(
+            f"{run_dir} lies among the files of run directory {outer}; make the run beside it"
+        )
+    check_inputs(cfg, allow_pickle=allow_pickle)
+    return make_run_dir(cfg, run_dir)
+
+
+def check_inputs(cfg: RunConfig, *, allow_pickle: bool = False) -> Gait:
+    """Read and check everything a run's config names, as generation 0 will use it.
+
+    The start gait (``search.init.gait``) and the simulated time it asks for; the problem
+    over it and the strategy; and the first generation itself, which reads the
+    repertoire's seed gaits (``search.repertoire.seeds``, each encoded in the run's
+    genome: one that drives servos the genome does not is refused) or an earlier run's
+    population (``search.init.population``, of the run's genome shape).
+
+    Args:
+      cfg: the run's config.
+      allow_pickle: let ``search.init.population`` read a legacy pickled checkpoint.
+
+    Returns:
+      The start gait. Raises ConfigError (one line naming the key) for a missing,
+      unreadable, malformed or inconsistent file.
+    """
     template = _template(cfg)  # fail before writing anything if the start gait is bad
     sim, period = cfg.simulation, cfg.search.period
     # A timed run plays duration_s (bounded by its own type); a run of cycles plays them
@@ -81,9 +112,10 @@ def create_run(cfg: RunConfig, run_dir: Path, *, allow_pickle: bool = False) -> 
             f"{longest:.6g} s are {seconds:.6g} s of simulation per "
             f"evaluation; at most {MAX_SIMULATED_S:g} s"
         )
-    if cfg.search.init.source == "population":
-        _load_population(Path(cfg.search.init.population or ""), allow_pickle)
-    return make_run_dir(cfg, run_dir)
+    search = cfg.search
+    problem = make_run_problem(cfg, template)
+    _initial(cfg, problem, make_strategy(search.strategy, search), allow_pickle)
+    return template
 
 
 def _template(cfg: RunConfig) -> Gait:
