@@ -255,10 +255,24 @@ def measure(
 
 
 def bar_check(name: str, loop: str, rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """Does gait ``name`` match or beat stock loop ``loop`` (module docstring)?"""
+    """Does gait ``name`` match or beat stock loop ``loop`` (module docstring)?
+
+    Args:
+      name: the gait's row in ``rows``.
+      loop: the stock loop it is held against (a key of BAR_RULES).
+      rows: ``measure``'s rows by gait name.
+
+    Returns:
+      The check: 'criterion' (text), the median 'value' of 'key' against 'target' and
+      'speed_ok' (the speed or turn rate alone); for a sidestep the median |heading
+      change| 'heading' and 'heading_ok'; 'median_ok' (both), 'survival_ok', 'passed',
+      and 'failed': the names of the criteria missed ('speed' or 'turn rate',
+      'heading', 'survival'; empty when passed).
+    """
     key, sign = BAR_RULES[loop]
     ours = rows[name]["variants"]
     value = ours["median"][key]
+    heading = None
     if loop.startswith("side-"):
         target = sign * SIDE_SPEED_BAR_M_S
         heading = ours["median"]["abs_heading_change_deg"]
@@ -268,8 +282,17 @@ def bar_check(name: str, loop: str, rows: dict[str, dict[str, Any]]) -> dict[str
         target = rows[loop]["variants"]["median"][key]
         heading_ok = True
         what = f"{key} {'>=' if sign > 0 else '<='} stock {loop}'s median"
-    median_ok = value is not None and target is not None and sign * (value - target) >= 0
+    speed_ok = value is not None and target is not None and sign * (value - target) >= 0
     survival_ok = ours["survival"] >= SURVIVAL_BAR
+    failed = [
+        criterion
+        for criterion, ok in (
+            ("turn rate" if key == "turn_rate_deg_s" else "speed", speed_ok),
+            ("heading", heading_ok),
+            ("survival", survival_ok),
+        )
+        if not ok
+    ]
     return {
         "gait": name,
         "loop": loop,
@@ -277,10 +300,14 @@ def bar_check(name: str, loop: str, rows: dict[str, dict[str, Any]]) -> dict[str
         "key": key,
         "value": value,
         "target": target,
-        "median_ok": bool(median_ok and heading_ok),
+        "speed_ok": bool(speed_ok),
+        "heading": heading,
+        "heading_ok": bool(heading_ok),
+        "median_ok": bool(speed_ok and heading_ok),
         "survival": ours["survival"],
         "survival_ok": survival_ok,
-        "passed": bool(median_ok and heading_ok and survival_ok),
+        "failed": failed,
+        "passed": not failed,
     }
 
 
@@ -318,13 +345,21 @@ def table(rows: dict[str, dict[str, Any]]) -> str:
 
 
 def bar_lines(bars: list[dict[str, Any]]) -> str:
-    """One line per bar check: verdict, the median against its target, the survival."""
+    """One line per bar check: verdict (a FAIL names the criteria it failed on), the
+    median against its target, a sidestep's median |heading change|, the survival."""
     lines = []
     for b in bars:
+        verdict = "PASS" if b["passed"] else f"FAIL on {', '.join(b['failed'])}"
+        heading = ""
+        if b["loop"].startswith("side-"):
+            heading = (
+                f"; median |heading| {_num(b['heading'], '.1f')} deg vs < "
+                f"{SIDE_HEADING_BAR_DEG:g}: {'ok' if b['heading_ok'] else 'too large'}"
+            )
         lines.append(
-            f"bar {b['gait']} vs stock {b['loop']}: {'PASS' if b['passed'] else 'FAIL'} "
+            f"bar {b['gait']} vs stock {b['loop']}: {verdict} "
             f"(median {b['key']} {_num(b['value'], '+.4g')} vs {_num(b['target'], '+.4g')}: "
-            f"{'ok' if b['median_ok'] else 'short'}; survival {b['survival']:.0%} "
+            f"{'ok' if b['speed_ok'] else 'short'}{heading}; survival {b['survival']:.0%} "
             f"{'>=' if b['survival_ok'] else '<'} {SURVIVAL_BAR:.0%})"
         )
     return "\n".join(lines)

@@ -200,3 +200,45 @@ def test_bad_input_is_one_line_and_status_2(argv, needle, capsys):
     err = capsys.readouterr().err
     assert rc == 2
     assert err.count("\n") == 1 and err.startswith("steering.py: error: ") and needle in err
+
+
+def _rows(dx: float, dy: float, heading: float, survival: float = 1.0) -> dict:
+    """Hand-built rows of ``measure``: gait 'ours' with these medians, stock forward
+    at 0.08 m/s."""
+
+    def variants(dx: float, dy: float, heading: float, survival: float) -> dict:
+        keys = dict(dx_speed_m_s=dx, dy_speed_m_s=dy, abs_heading_change_deg=abs(heading))
+        return {"median": keys | {"turn_rate_deg_s": heading / 30}, "survival": survival}
+
+    return {
+        "ours": {"variants": variants(dx, dy, heading, survival)},
+        "forward": {"variants": variants(0.08, 0.0, 0.0, 1.0)},
+    }
+
+
+@pytest.mark.parametrize(
+    ("loop", "rows", "failed", "shown"),
+    [
+        # heading only: 3 cm/s sideways (over the 2) while turning 42 deg
+        ("side-left", _rows(0.0, 0.03, 42.0), ["heading"], "+0.02: ok; median |heading| 42.0 "
+         "deg vs < 20: too large"),
+        # speed only: 1 cm/s sideways, 5 deg of turn
+        ("side-left", _rows(0.0, 0.01, 5.0), ["speed"], "+0.02: short; median |heading| 5.0 "
+         "deg vs < 20: ok"),
+        ("side-right", _rows(0.0, -0.03, -30.0), ["heading"], "-0.02: ok; median |heading| 30.0"),
+        ("side-right", _rows(0.0, -0.01, 0.0), ["speed"], "-0.02: short; median |heading| 0.0"),
+        ("side-left", _rows(0.0, 0.01, 42.0, 0.5), ["speed", "heading", "survival"], "50% < 95%"),
+        ("side-left", _rows(0.0, 0.03, 19.9), [], "ok; median |heading| 19.9 deg vs < 20: ok"),
+        ("forward", _rows(0.07, 0.0, 90.0), ["speed"], "+0.07 vs +0.08: short; survival 100%"),
+        ("forward", _rows(0.09, 0.0, 90.0), [], "+0.09 vs +0.08: ok; survival 100% >= 95%)"),
+    ],
+)  # fmt: skip
+def test_a_failed_bar_names_the_criterion_it_failed_on(loop, rows, failed, shown):
+    bar = bench.bar_check("ours", loop, rows)
+    assert bar["failed"] == failed and bar["passed"] == (not failed)
+    assert bar["median_ok"] == (bar["speed_ok"] and bar["heading_ok"])
+    line = bench.bar_lines([bar])
+    verdict = "PASS" if not failed else "FAIL on " + ", ".join(failed)
+    assert line.startswith(f"bar ours vs stock {loop}: {verdict} (median "), line
+    assert shown in line, line
+    assert ("heading" in line) == loop.startswith("side-")
