@@ -133,7 +133,7 @@ def test_outputs_are_refused_before_any_work(short_recordings, tmp_path, capsys,
         needle = "is an input of this command"
     elif case == "run-dir":
         (tmp_path / "run").mkdir()
-        (tmp_path / "run" / "config.json").write_text("{}")
+        (tmp_path / "run" / "config.json").write_text('{"stages": []}')  # a run's config
         out, extra = tmp_path / "run" / "robot.toml", ["--force"]
         needle = "lies among the files of run directory"
     else:
