@@ -151,7 +151,7 @@ def load_set(spec: str | os.PathLike[str]) -> GaitSet:
     if text.startswith("stock:"):
         return stock_set(text[len("stock:") :])
     path = Path(text)
-    if not path.is_file():
+    if not path.exists():  # anything else there: the bounded reader says what it is
         raise InputError(f"{text}: no such steering set (builtin, stock:FILE.mtn or a .toml)")
     doc = load_toml(  # the one bounded reader: regular file, size, depth, UTF-8, numbers
         path, "set file", MAX_SET_BYTES, InputError, syntax="not a readable TOML set file ({error})"
