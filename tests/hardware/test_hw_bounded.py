@@ -290,7 +290,8 @@ def _silence_time(emu: AX12Bus, syncs: int) -> float | None:
 # servos (9..18, the legs) between rows.
 SILENT = {
     "play, power lost": ("play", tuple(range(1, 19)), "stopped answering during cycle 1"),
-    "play, one servo": ("play", (3,), "servo 3 (r_shoulder_roll) stopped answering during cycle 3"),
+    # every servo is read within HEALTH_INTERVAL_S (0.5 s): in cycle 1 or 2 of 0.25 s
+    "play, one servo": ("play", (3,), "servo 3 (r_shoulder_roll) stopped answering during cycle "),
     "record, a sampled servo": ("record", (13,), "servo 13 (r_knee) stopped answering during"),
     "record, power lost": ("record", tuple(range(1, 19)), "stopped answering during"),
 }

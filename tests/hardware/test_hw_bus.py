@@ -151,17 +151,17 @@ def test_play_reports_a_port_that_disappears_mid_gait(tmp_path, gait_file):
 
 
 def test_an_error_mid_gait_switches_torque_off(tmp_path, gait_file):
-    # servo 1 reports overload from the 4th sync write on; the health check after the
-    # first cycle reads servo 1
+    # servo 1 reports overload from the 4th sync write on; the health check reads it
+    # first after the first row, then every 0.4 s (HealthMonitor): in cycle 2 of 0.25 s
     with AX12Bus(tmp_path, positions=PRESENT, overload_after_syncs=(1, 4)) as emu:
         result = _play(emu.path, gait_file, "--cycles", "3")
         torque = emu.torque()
         syncs = emu.syncs()
     assert result.exit_code == 2
     last = result.output.strip().splitlines()[-1]
-    assert "servo 1 (r_shoulder_pitch) reports overload error during cycle 1" in last
+    assert "servo 1 (r_shoulder_pitch) reports overload error during cycle 2" in last
     assert "torque is off on all servos" in last
-    assert len(syncs) == 1 + 10  # ramp + one cycle, then it stopped
+    assert 1 + 10 < len(syncs) < 1 + 20  # ramp + some of cycle 2, then it stopped
     assert set(torque.values()) == {0}
 
 

@@ -20,7 +20,7 @@ from hw_helpers import CAP, LATENCY, PRESENT, check_every_command_was_safe, smal
 
 from evogait.cli import cli
 from evogait.errors import InputError
-from evogait.hardware.bus import Bus
+from evogait.hardware.bus import HEALTH_INTERVAL_S, Bus
 from evogait.hardware.calibration import Calibration
 from evogait.hardware.driver import (
     IDLE_CYCLE_S,
@@ -278,20 +278,23 @@ def test_ctrl_c_mid_gait_switches_torque_off(tmp_path):
 
 
 def test_a_servo_that_goes_silent_mid_drive_ends_it_in_one_line(tmp_path):
-    # silent from the 10th sync write (in the fade_in); the health checks read servo 1
-    # after the entry, 2 after the fade_in, 3 after the first loop
+    # silent from the 10th sync write (in the fade_in); the health check reads every
+    # servo at least once in every HEALTH_INTERVAL_S
     error, emu, _ = drive(
         tmp_path, builtin_set(), parse_keys("up*20"), {"silent_after_syncs": ((3,), 10)},
         step_ms=48.0,
     )  # fmt: skip
     assert isinstance(error, ConnectionLostError), error
-    assert str(error) == (
-        "servo 3 (r_shoulder_roll) stopped answering during forward loop (power or cable "
-        "lost?); torque is off except on servo(s) 3, which did not answer: switch the "
-        "robot's power off"
-    )
+    assert re.fullmatch(
+        r"servo 3 \(r_shoulder_roll\) stopped answering during forward (entry|fade in|loop) "
+        r"\(power or cable lost\?\); torque is off except on servo\(s\) 3, which did not "
+        r"answer: switch the robot's power off",
+        str(error),
+    ), error
     torque = emu.torque()
     assert all(torque[i] == 0 for i in IDS if i != 3)
+    syncs = [r.time for r in emu.received if r.instruction == 0x83]
+    assert syncs[-1] - syncs[9] <= HEALTH_INTERVAL_S  # no row long after it went silent
 
 
 def test_a_port_that_disappears_mid_drive_ends_it_in_one_line(tmp_path):

@@ -14,8 +14,9 @@ messages); playback takes the plan's robot, which must be the bus'. Safety rules
   are never 0 (0 would mean full speed): the whole plan passes ``check_plan`` before
   the first packet, and every sync write passes ``check_commands`` again;
 - a Ctrl-C during the preflight stops before the first motion command;
-- one servo per cycle is read back as a health check (it must answer, without error
-  bits);
+- while a gait plays, every servo of the robot is read back at least once in every
+  ``HEALTH_INTERVAL_S`` (0.5 s; ``HealthMonitor``): it must answer, without error bits
+  (overload, overheating, input voltage, ...); an alarm on any servo ends playback;
 - torque goes off on all servos (0 to address 24) on Ctrl-C, on any error and at the
   end, unless asked to hold;
 - every wait is bounded: the baud rate and the latency timer are checked when the Bus is
@@ -34,6 +35,7 @@ it never sends motion commands and must return by the time the next row is due.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import math
 import numbers
@@ -574,6 +576,88 @@ def health_check(bus: Bus, servo_id: int, during: str) -> None:
     _check_status(bus, servo_id, error, f"during {during}")
 
 
+HEALTH_INTERVAL_S = 0.5
+"""While a gait plays (``play``, ``record``, ``drive``), every servo of the robot is read
+back at least once in every interval of this length; an alarm on any one ends the run."""
+HEALTH_SLACK_S = 0.1
+"""The part of the interval a planned read may come late (a row sent first, a sleep that
+overran): the reads are planned ``HEALTH_INTERVAL_S - HEALTH_SLACK_S`` apart per servo."""
+_FIRST_READ_COST_S = 0.002  # a read's assumed duration until one has been timed
+
+
+class HealthMonitor:
+    """The health check of a playing robot: its servos read one at a time, round-robin,
+    evenly spread in time, so that each is read at least once in every HEALTH_INTERVAL_S.
+
+    Read k (of servo ``ids[k % n]``, n servos) is due at ``start + k * slot_s`` with
+    ``slot_s = (HEALTH_INTERVAL_S - HEALTH_SLACK_S) / n``: 22 ms for the Type A's 18, so
+    each servo is due every 0.4 s and may be read up to HEALTH_SLACK_S late. A read is one
+    READ of present position (2 bytes); its status packet carries the servo's error bits.
+
+    Bus time: at 1 Mbps a read is ~0.2 ms of bytes, but on a USB2Dynamixel/U2D2 an exchange
+    waits for the adapter's USB latency timer: about 1-2 ms per read at ``--latency-ms 1``
+    (18 reads per 0.4 s: 45 reads/s, some 5-10 % of the bus), about 17 ms at the FTDI
+    default of 16 ms (some 75 %: one read still fits in each gap of 24 ms rows, but little
+    else; set the latency timer to 1 ms). ``check`` with a deadline starts a read only
+    if, at the slowest of the last 8 reads, it ends before that deadline (the next row).
+    A bus slower than the plan (reads longer than ``slot_s``) or a stall of this process
+    delays the sweep, never bunches the reads: a full sweep then takes n reads' time.
+    """
+
+    def __init__(self, bus: Bus, interval_s: float = HEALTH_INTERVAL_S) -> None:
+        self.bus = bus
+        self.ids = bus.robot.servo_ids
+        self.slot_s = (interval_s - HEALTH_SLACK_S) / len(self.ids)
+        self.start = time.monotonic()
+        self.done = 0
+        """Reads done so far (the next is of ``ids[done % n]``)."""
+        self._costs: collections.deque[float] = collections.deque(maxlen=8)
+
+    def next_due(self) -> float:
+        """When the next read is due (monotonic s)."""
+        return self.start + self.done * self.slot_s
+
+    def _fits(self, deadline: float) -> bool:
+        cost = max(self._costs) if self._costs else _FIRST_READ_COST_S
+        return time.monotonic() + 1.5 * cost + 0.001 <= deadline
+
+    def check(self, during: str, deadline: float | None = None) -> int:
+        """Do the reads whose time has come.
+
+        Args:
+          during: what is playing, for the message ('cycle 3').
+          deadline: only start reads that end before it (monotonic s: the next row); None:
+            every read that is due (just after a row was sent).
+
+        Returns:
+          The number of servos read. Raises ConnectionLostError for a servo that does
+          not answer, ServoError for one that reports error bits.
+        """
+        late = time.monotonic() - self.next_due()
+        if late > HEALTH_SLACK_S:  # this process stalled: go on from here, in no burst
+            self.start += late
+        num_read = 0
+        while num_read < len(self.ids) and self.next_due() <= time.monotonic():
+            if deadline is not None and not self._fits(deadline):
+                break
+            before = time.monotonic()
+            health_check(self.bus, self.ids[self.done % len(self.ids)], during)
+            self._costs.append(time.monotonic() - before)
+            self.done += 1
+            num_read += 1
+        return num_read
+
+    def wait_until(
+        self, due: float, during: str, stop: threading.Event, wait: Callable[[float], None]
+    ) -> None:
+        """Until ``due`` (or ``stop``): the reads that come due, and ``wait(until)`` between
+        them (``wait`` must return by ``until``)."""
+        while not stop.is_set() and time.monotonic() < due:
+            self.check(during, deadline=due)
+            pending = self.next_due() <= time.monotonic()  # a read that does not fit
+            wait(due if pending else min(due, self.next_due()))
+
+
 def ramp_to_start(
     bus: Bus, plan: GaitPlan, present: np.ndarray, stop: threading.Event
 ) -> tuple[np.ndarray, float]:
@@ -718,16 +802,20 @@ def _cycle(
     servo_ids = plan.robot.servo_ids
     speeds = np.full(len(servo_ids), plan.speed, dtype=int)
     offsets_s = np.concatenate([[0.0], np.cumsum(plan.delays_ms)[:-1]]) / 1000.0
+    health = HealthMonitor(bus)
     start = time.monotonic()
     cycle = 0
     while cycles == 0 or cycle < cycles:
         cycle_start = start + cycle * float(plan.delays_ms.sum()) / 1000.0
+        during = f"cycle {cycle + 1}"
         for row in range(plan.num_steps):
             if stop.is_set():
                 return
             due = cycle_start + offsets_s[row]
             if time.monotonic() < due:
-                observer.wait_until(due, row, stop)
+                health.wait_until(
+                    due, during, stop, lambda until, row=row: observer.wait_until(until, row, stop)
+                )
                 if stop.is_set():
                     return
             lag = time.monotonic() - due
@@ -739,11 +827,11 @@ def _cycle(
             )
             observer.sent(row, plan.ticks[row], time.monotonic())
             report.steps_sent += 1
-        # Health check: one servo per cycle must answer, without error bits.
-        health_check(bus, servo_ids[cycle % len(servo_ids)], f"cycle {cycle + 1}")
+            health.check(during)  # every servo within HEALTH_INTERVAL_S (HealthMonitor)
         cycle += 1
         report.cycles_done = cycle
     # Wait out the last step so the final pose is reached before torque goes off.
     end = start + cycle * float(plan.delays_ms.sum()) / 1000.0
-    while not stop.is_set() and time.monotonic() < end:
-        observer.wait_until(min(end, time.monotonic() + 0.01), None, stop)
+    health.wait_until(
+        end, f"cycle {cycle}", stop, lambda until: observer.wait_until(until, None, stop)
+    )

@@ -21,9 +21,11 @@ terminal tells no releases):
 ``drive_robot`` keeps every rule of ``play`` (``hardware.bus``): every row of every
 role's pieces passes ``pieces.to_ticks`` (the safety gate) and ``check_plan`` before the
 first packet; preflight, slow ramp to the ready pose; each sync write checked again, at
-the speed (default: the calibration's cap); one servo read back after each piece;
-torque off on all servos at the end (quit, end of script), on Ctrl-C (``stop``) and on
-any error, whose message is one line.
+the speed (default: the calibration's cap); every servo read back at least once in every
+``HEALTH_INTERVAL_S`` (0.5 s) of the drive, walking or standing (``bus.HealthMonitor``),
+an alarm on any one (overload, overheating, voltage, ...) ending the drive; torque off on
+all servos at the end (quit, end of script), on Ctrl-C (``stop``) and on any error, whose
+message is one line.
 """
 
 from __future__ import annotations
@@ -43,7 +45,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from evogait.errors import EvogaitError, InputError
-from evogait.hardware.bus import Bus, _torque_off_note, health_check, preflight, ramp_to_start
+from evogait.hardware.bus import (
+    Bus,
+    HealthMonitor,
+    _torque_off_note,
+    preflight,
+    ramp_to_start,
+)
 from evogait.hardware.calibration import Calibration
 from evogait.hardware.errors import HardwareError, LimitError, PlaybackInterruptedError, ServoError
 from evogait.hardware.plan import GaitPlan, check_plan, check_speed, keyframe_speed_shortfall
@@ -352,22 +360,28 @@ class _StopError(Exception):
 
 
 class _Drive:
-    """The playing loop of drive_robot: rows on time, a health check after each piece."""
+    """The playing loop of drive_robot: rows on time, every servo read back at least once
+    in every HEALTH_INTERVAL_S (``bus.HealthMonitor``: a read after each row, more in the
+    waits between rows where they fit)."""
 
     def __init__(self, bus: Bus, tables: DriveTables, stop: threading.Event, report: DriveReport):
         self.bus, self.tables, self.stop, self.report = bus, tables, stop, report
         self.speeds = np.full(len(tables.ready), tables.speed, dtype=int)
         self.clock = time.monotonic()  # when the next piece is due
-        self.checks = 0
+        self.health = HealthMonitor(bus)
+        self.during = "the stand at the ready pose"
+        """What is playing, for the health check's message."""
+
+    def _sleep(self, until: float) -> None:
+        while not self.stop.is_set() and (delay := until - time.monotonic()) > 0:
+            time.sleep(min(delay, _POLL_S))
 
     def wait_until(self, due: float) -> None:
-        """Sleep until ``due``, looking at ``stop`` (_StopError when it is set)."""
-        while not self.stop.is_set():
-            delay = due - time.monotonic()
-            if delay <= 0:
-                return
-            time.sleep(min(delay, _POLL_S))
-        raise _StopError
+        """Until ``due``: the health reads that come due, sleeps between them, looking at
+        ``stop`` (_StopError when it is set)."""
+        self.health.wait_until(due, self.during, self.stop, self._sleep)
+        if self.stop.is_set():
+            raise _StopError
 
     def send(self, ticks: np.ndarray, due: float, time_s: float) -> None:
         self.wait_until(due)
@@ -375,33 +389,30 @@ class _Drive:
         calibration = self.tables.plan.calibration
         self.bus.sync_write(ticks, self.speeds, calibration=calibration, time_s=time_s)
         self.report.steps_sent += 1
+        self.health.check(self.during)
 
     def piece(self, role: str, name: str) -> None:
         """Play one piece from when it is due, never earlier than now (a late start
-        shifts the piece: no rows are sent in a burst), then a health check."""
+        shifts the piece: no rows are sent in a burst)."""
         table = self.tables.pieces[role][name]
         start = max(self.clock, time.monotonic())
+        self.during = f"{role} {name.replace('_', ' ')}"
         for row, t in zip(table.ticks, table.times_s, strict=True):
             self.send(row, start + float(t), float(t))
         self.clock = start + table.duration_s
         self.report.played.append((role, name))
-        self.health(f"{role} {name.replace('_', ' ')}")
 
     def rest(self, role: str) -> None:
         """The ready pose, where the exit ramp of ``role`` ends."""
+        self.during = "the stand at the ready pose"
         self.send(self.tables.ready, max(self.clock, time.monotonic()), 0.0)
         self.report.played.append((role, REST))
 
     def idle(self) -> None:
-        """Stand on the ready pose for IDLE_CYCLE_S, then a health check."""
+        """Stand on the ready pose for IDLE_CYCLE_S (its health reads included)."""
+        self.during = "the stand at the ready pose"
         self.clock = max(self.clock, time.monotonic()) + IDLE_CYCLE_S
         self.wait_until(self.clock)
-        self.health("the stand at the ready pose")
-
-    def health(self, during: str) -> None:
-        """One servo of the robot per call, round-robin, must answer without error bits."""
-        ids, self.checks = self.bus.robot.servo_ids, self.checks + 1
-        health_check(self.bus, ids[(self.checks - 1) % len(ids)], during)
 
     def run(self, keys: KeySource, log: Callable[[str], None]) -> None:
         """Read the keys at every cycle boundary and play, until quit or the end of the
