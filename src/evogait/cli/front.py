@@ -12,7 +12,7 @@ from pathlib import Path
 
 import click
 
-from evogait.cli.common import COUNT, allow_pickle_option
+from evogait.cli.common import COUNT, allow_pickle_option, warn
 from evogait.errors import InputError
 from evogait.outputs import check_output
 
@@ -64,7 +64,7 @@ def front(
         check_output(path, force=force)  # never a run directory's own files
     if plot_path is not None and Path(plot_path).suffix.lower() not in (".png", ".svg", ".pdf"):
         raise InputError(f"--plot must end in .png, .svg or .pdf, got {plot_path}")
-    doc = load_front(run_dir, allow_pickle=allow_pickle)
+    doc = load_front(run_dir, allow_pickle=allow_pickle, warn_fn=warn)
     members = doc["members"]
     if member is not None and not 1 <= member <= len(members):
         raise InputError(

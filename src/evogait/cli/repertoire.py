@@ -15,7 +15,7 @@ from pathlib import Path
 
 import click
 
-from evogait.cli.common import Number, allow_pickle_option
+from evogait.cli.common import Number, allow_pickle_option, warn
 from evogait.errors import InputError
 from evogait.outputs import check_output
 
@@ -142,7 +142,7 @@ def repertoire(
 
         deps.require(*deps.PLOT_MODULES)
 
-    archive = rep.load_archive(run_dir, allow_pickle=allow_pickle)
+    archive = rep.load_archive(run_dir, allow_pickle=allow_pickle, warn_fn=warn)
     rep.require_filled(archive)
     chosen, requested, distance = None, None, None
     if cell is not None:

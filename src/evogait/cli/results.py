@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from evogait.cli.common import Number, allow_pickle_option, cycles_option, mass_option
+from evogait.cli.common import Number, allow_pickle_option, cycles_option, mass_option, warn
 from evogait.errors import InputError, SetupError
 from evogait.outputs import check_output
 
@@ -81,6 +81,7 @@ def report(
             allow_pickle=allow_pickle,
             robustness_trials=robustness_trials,
             force=force,
+            warn_fn=warn,
         )
     click.echo(f"report written in {res['seconds']:.0f} s", err=True)
     click.echo(str(res["index"]))
@@ -101,8 +102,9 @@ def compare(run_dirs: tuple[str, ...], out_dir: str, force: bool, allow_pickle: 
 
     with task_progress() as progress_fn:
         res = build_comparison(
-            list(run_dirs), out_dir, progress_fn, allow_pickle=allow_pickle, force=force
-        )
+            list(run_dirs), out_dir, progress_fn, allow_pickle=allow_pickle, force=force,
+            warn_fn=warn,
+        )  # fmt: skip
     click.echo(f"comparison written in {res['seconds']:.0f} s", err=True)
     click.echo(str(res["index"]))
 

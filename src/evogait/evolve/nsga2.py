@@ -43,7 +43,7 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -377,7 +377,12 @@ class FrontError(InputError, ValueError):
     """A run directory whose Pareto front cannot be read; the message is one line."""
 
 
-def load_front(run_dir: str | Path, *, allow_pickle: bool = False) -> dict[str, Any]:
+def load_front(
+    run_dir: str | Path,
+    *,
+    allow_pickle: bool = False,
+    warn_fn: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
     """The first front of an NSGA-II run's newest intact checkpoint (``front_document``).
 
     Works on finished, running and crashed runs alike: the checkpoint holds every
@@ -386,6 +391,7 @@ def load_front(run_dir: str | Path, *, allow_pickle: bool = False) -> dict[str, 
     Args:
       run_dir: a run directory of strategy 'nsga2'.
       allow_pickle: also read a legacy pickle checkpoint (trusted run directories only).
+      warn_fn: told of each damaged newer checkpoint passed over (``newest_checked``).
 
     Returns:
       ``front_document`` plus 'checkpoint' (its file name) and 'population':
@@ -397,7 +403,7 @@ def load_front(run_dir: str | Path, *, allow_pickle: bool = False) -> dict[str, 
     from evogait.evolve.restore import newest_checked
 
     cfg, template, path, data, state = newest_checked(
-        run_dir, NSGA2.name, "Pareto front", FrontError, allow_pickle
+        run_dir, NSGA2.name, "Pareto front", FrontError, allow_pickle, warn_fn
     )
     if int(data["stage"]) >= len(cfg.stages) or len(state.objectives[0]) != len(
         cfg.search.nsga2.objectives

@@ -96,7 +96,7 @@ def _why_not(state: dict, cfg: Any, template: Any) -> str | None:
 
 
 def newest_checked(run_dir, strategy: str, what: str, error: type[Exception],
-                   allow_pickle: bool = False):  # fmt: skip
+                   allow_pickle: bool = False, warn_fn=None):  # fmt: skip
     """The newest checkpoint of a ``strategy`` run that the run reached, for readers of a
     run directory (``evogait front``, ``evogait repertoire``).
 
@@ -108,6 +108,9 @@ def newest_checked(run_dir, strategy: str, what: str, error: type[Exception],
         another strategy, no checkpoint yet, or a damaged checkpoint or one the run did
         not reach.
       allow_pickle: also read a legacy pickle checkpoint (trusted files only).
+      warn_fn: told (one line each, as ``evogait resume`` prints them) of each damaged
+        newer checkpoint passed over for an older one, and of a legacy one read; None:
+        ``warnings.warn``. A reader never falls back silently.
 
     Returns:
       (config, start gait, checkpoint path, state dict, the strategy's state).
@@ -129,7 +132,7 @@ def newest_checked(run_dir, strategy: str, what: str, error: type[Exception],
                 f"{run_dir}: strategy {cfg.search.strategy!r} has no {what} "
                 f"(only strategy '{strategy}' runs have one)"
             )
-        found = latest_intact(run_dir, sha, allow_pickle=allow_pickle, warn_fn=lambda _: None)
+        found = latest_intact(run_dir, sha, allow_pickle=allow_pickle, warn_fn=warn_fn or _warn)
         template = start_gait(cfg)
         if found is not None:  # one the run reached, every array checked
             check_checkpoint(found[1], cfg, template, str(found[0]))
@@ -143,6 +146,12 @@ def newest_checked(run_dir, strategy: str, what: str, error: type[Exception],
     except (KeyError, ValueError) as exc:
         raise error(f"{path}: {exc}") from None
     return cfg, template, path, data, state
+
+
+def _warn(line: str) -> None:
+    import warnings
+
+    warnings.warn(line, stacklevel=4)
 
 
 __all__ = ["check_arrays", "check_checkpoint", "newest_checked"]

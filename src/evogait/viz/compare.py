@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import html
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from evogait.viz import plots
@@ -43,6 +43,7 @@ def build_comparison(
     *,
     allow_pickle: bool = False,
     force: bool = False,
+    warn_fn: Callable[[str], None] | None = None,
 ) -> dict:
     """One report comparing several runs (e.g. the thesis' iterations 1-4).
 
@@ -56,6 +57,7 @@ def build_comparison(
       progress_fn: progress_fn(task, done, total).
       allow_pickle: also read legacy pickle checkpoints (trusted run directories only).
       force: replace files of the report's names in a folder that is no earlier report.
+      warn_fn: told of each damaged newer checkpoint passed over (``load_run``).
 
     Returns:
       Same keys as build_report. Raises RunReadError (one line) for a bad run directory.
@@ -63,7 +65,7 @@ def build_comparison(
     t0 = time.monotonic()
     if not run_dirs:
         raise RunReadError("no run directories given")
-    runs = [load_run(d, allow_pickle=allow_pickle) for d in run_dirs]
+    runs = [load_run(d, allow_pickle=allow_pickle, warn_fn=warn_fn) for d in run_dirs]
     labels = _unique_labels(runs)
     out = Path(out_dir)
     prepare_dir(out, force)

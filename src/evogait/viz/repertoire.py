@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import html
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -228,13 +228,19 @@ def axes_of(rep: Any) -> tuple[Axis, ...]:
     )
 
 
-def load_archive(run_dir: str | Path, *, allow_pickle: bool = False) -> Archive:
+def load_archive(
+    run_dir: str | Path,
+    *,
+    allow_pickle: bool = False,
+    warn_fn: Callable[[str], None] | None = None,
+) -> Archive:
     """The archive of a repertoire run's newest intact checkpoint, checked as resume
     checks it (its arrays replay from its history, bit for bit).
 
     Args:
       run_dir: a run directory of strategy 'repertoire' (finished, running or crashed).
       allow_pickle: also read a legacy pickle checkpoint (trusted run directories only).
+      warn_fn: told of each damaged newer checkpoint passed over (``newest_checked``).
 
     Returns:
       The Archive (possibly empty: ``require_filled``). Raises RunReadError (one line)
@@ -244,7 +250,7 @@ def load_archive(run_dir: str | Path, *, allow_pickle: bool = False) -> Archive:
     from evogait.evolve.restore import newest_checked
 
     cfg, _, path, data, state = newest_checked(
-        run_dir, "repertoire", "repertoire", RunReadError, allow_pickle
+        run_dir, "repertoire", "repertoire", RunReadError, allow_pickle, warn_fn
     )
     stage = int(data["stage"])
     return Archive(

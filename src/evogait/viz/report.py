@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import html
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -154,6 +154,7 @@ def build_report(
     allow_pickle: bool = False,
     robustness_trials: int = 0,
     force: bool = False,
+    warn_fn: Callable[[str], None] | None = None,
 ) -> dict:
     """Write the report of one run (thesis chapter 5 figures, table and video).
 
@@ -168,6 +169,8 @@ def build_report(
       robustness_trials: random physics variants per gait of a 'Robustness' section
         (``viz.robustness``), 0..MAX_REPORT_TRIALS; 0: no such section.
       force: replace files of the report's names in a folder that is no earlier report.
+      warn_fn: told of each damaged newer checkpoint passed over (``load_run``; the
+        report notes them too).
 
     Returns:
       {'index': path of index.html, 'out_dir', 'table': rows with raw metrics,
@@ -177,7 +180,7 @@ def build_report(
     """
     t0 = time.monotonic()
     check_trials(robustness_trials)
-    run = load_run(run_dir, allow_pickle=allow_pickle)
+    run = load_run(run_dir, allow_pickle=allow_pickle, warn_fn=warn_fn)
     ranges, own_ranges = run_ranges(run) if robustness_trials else (None, False)
     out = Path(out_dir) if out_dir is not None else run.run_dir / "report"
     # RUN_DIR/report is the report's own: the one folder of a run's tree it may write.

@@ -10,7 +10,7 @@ numbers the run saw.
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -112,12 +112,20 @@ def original_entry(run: RunData, mass_kg: float) -> GaitEntry:
     )
 
 
-def load_run(run_dir: str | Path, *, allow_pickle: bool = False) -> RunData:
+def load_run(
+    run_dir: str | Path,
+    *,
+    allow_pickle: bool = False,
+    warn_fn: Callable[[str], None] | None = None,
+) -> RunData:
     """Read a run directory.
 
     Args:
       run_dir: directory made by ``evogait evolve``.
       allow_pickle: also read a legacy pickle checkpoint (trusted run directories only).
+      warn_fn: told (one line each, as ``evogait resume`` prints them) of each damaged
+        newer checkpoint passed over for an older one; every such line is also one of
+        the RunData's notes.
 
     Returns:
       RunData. Raises RunReadError (one line) if it is not a readable run directory.
@@ -140,7 +148,7 @@ def load_run(run_dir: str | Path, *, allow_pickle: bool = False) -> RunData:
     except GaitFileError as exc:
         raise RunReadError(f"{run_dir}: start gait: {exc}") from None
     bests = _stage_bests(run_dir, cfg, notes)
-    current = _current_best(run_dir, cfg, sha, template, len(bests), notes, allow_pickle)
+    current = _current_best(run_dir, cfg, sha, template, len(bests), notes, allow_pickle, warn_fn)
     if current is not None:
         bests.append(current)
     total = sum(st.generations for st in cfg.stages)
@@ -205,6 +213,7 @@ def _current_best(
     num_done: int,
     notes: list[str],
     allow_pickle: bool = False,
+    warn_fn: Callable[[str], None] | None = None,
 ) -> GaitEntry | None:
     """Best individual of the newest intact checkpoint, if its stage is unfinished.
 
@@ -213,10 +222,13 @@ def _current_best(
     from evogait.evolve.problem import make_run_problem
     from evogait.evolve.restore import check_checkpoint
 
+    def note(line: str) -> None:
+        notes.append(line)
+        if warn_fn is not None:
+            warn_fn(line)
+
     try:
-        found = latest_intact(
-            run_dir, config_sha256, allow_pickle=allow_pickle, warn_fn=notes.append
-        )
+        found = latest_intact(run_dir, config_sha256, allow_pickle=allow_pickle, warn_fn=note)
     except CheckpointError as exc:
         notes.append(str(exc))
         return None
