@@ -102,7 +102,9 @@ def _assert_alarm_ended_the_run(emu_state, servo_id: int, onset_sync: int, code:
 def test_an_overload_on_any_servo_ends_play_within_the_interval(
     tmp_path, gait_file, capsys, servo_id
 ):
-    onset = 4 + servo_id % 7  # in the first cycle or two (10 rows a cycle)
+    # in cycle 1 (10 rows of 25 ms a cycle); servos 1 and 2 in cycle 3, after the times
+    # the old one-servo-per-cycle check read them (ends of cycles 1 and 2)
+    onset = 4 + servo_id % 7 if servo_id > 2 else 23 + servo_id
     with AX12Bus(tmp_path, positions=PRESENT, overload_after_syncs=(servo_id, onset)) as emu:
         code, err = _run(capsys, _play(emu, gait_file, 12))  # 3 s if nothing stops it
         state = emu.received, emu.answers, emu.torque()
@@ -111,7 +113,9 @@ def test_an_overload_on_any_servo_ends_play_within_the_interval(
 
 @pytest.mark.parametrize("servo_id", IDS)
 def test_an_overload_on_any_servo_ends_a_drive_within_the_interval(tmp_path, capsys, servo_id):
-    onset = 6 + 2 * servo_id  # from the entry to the first loops of forward
+    # forward's entry (syncs 2-14) or fade_in (15-42); servo 1 in the fade_in, after the
+    # old one-servo-per-piece check read it (the end of the entry)
+    onset = 6 + 2 * servo_id if servo_id > 1 else 30
     with AX12Bus(tmp_path, positions=PRESENT, overload_after_syncs=(servo_id, onset)) as emu:
         code, err = _run(capsys, _drive(emu, "up*6"))
         state = emu.received, emu.answers, emu.torque()
