@@ -259,6 +259,7 @@ def parse_toml(
     *,
     max_depth: int = MAX_DEPTH,
     syntax: str = SYNTAX,
+    check_tables: bool = True,
 ) -> dict[str, Any]:
     """A TOML document, or one-line ``error`` naming ``source``.
 
@@ -269,6 +270,8 @@ def parse_toml(
       max_depth: deepest nesting accepted: of brackets before parsing, of the parsed
         tables (dotted keys and headers nest too) after.
       syntax: wording of a document that does not parse, with ``{kind}`` and ``{error}``.
+      check_tables: check the parsed tables' depth too; False for a caller whose
+        validation names the key nested too deeply (it must not recurse on it).
 
     Returns:
       The parsed document.
@@ -277,7 +280,7 @@ def parse_toml(
     if toml_depth_exceeds(text, max_depth):
         raise error(f"{source}: {syntax.format(kind='TOML', error=why)}")
     document = _parse(lambda: tomllib.loads(text), "TOML", source, error, syntax)
-    if _tree_depth_exceeds(document, max_depth):
+    if check_tables and _tree_depth_exceeds(document, max_depth):
         raise error(f"{source}: {syntax.format(kind='TOML', error=why)}")
     return document
 

@@ -376,7 +376,9 @@ def load_robot_file(path: str | Path) -> RobotFile:
     from evogait.userfile import load_toml
 
     p = Path(path)
-    data = load_toml(p, "robot file", MAX_ROBOT_FILE_BYTES, RobotFileError)
+    # made_by's own depth check names the key (MAX_MADE_BY_DEPTH), so the tables'
+    # depth is left to it; brackets are bounded before parsing.
+    data = load_toml(p, "robot file", MAX_ROBOT_FILE_BYTES, RobotFileError, check_tables=False)
     return parse_robot_file(data, str(p))
 
 
