@@ -75,8 +75,8 @@ from evogait.hardware.errors import HardwareError, LimitError, MotionFileError, 
 from evogait.hardware.mtn import (
     DEFAULT_COMPLIANCE,
     DEFAULT_INERTIAL_FORCE,
-    NUM_SLOTS,
     LINE_END,
+    NUM_SLOTS,
     SPEED_RATE_MAX,
     SPEED_RATE_MIN,
     STEPS_PER_PAGE,
@@ -88,8 +88,8 @@ from evogait.hardware.plan import keyframe_speed_shortfall
 from evogait.steer.gaitset import READY_PAGE, ROLES, STOCK_BLOCKS, GaitSet
 from evogait.steer.pieces import gait_pieces, to_ticks
 from evogait.steer.timeline import Loop, ready_pose, speed_cap_rad_s
-
 from evogait.userfile import shown
+
 PARTS = ("S_L", "S_R", "M_L", "M_R", "E_L", "E_R")
 """The six page pairs of a block, in page order (the pair ``k`` starts at first + 2k)."""
 STOPS = {
