@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import click
 import pytest
-from test_cli_numbers import _params, _required_args
 
 from evogait.cli import main
 from evogait.cli.common import Number, shown_value
+from test_cli_numbers import _params, _required_args
 
 N = 5000
 LONG_VALUES = {

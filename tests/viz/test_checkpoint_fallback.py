@@ -6,6 +6,7 @@ older checkpoint's: what they print with the damaged one removed."""
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 
 import pytest
@@ -59,10 +60,8 @@ def _make(tmp_path_factory, name: str, config: dict, stop_after: int | None = No
         if stop_after is not None and row["generation"] == stop_after:
             raise KeyboardInterrupt
 
-    try:
+    with contextlib.suppress(KeyboardInterrupt):
         run_evolution(run_dir, progress_fn=stop)
-    except KeyboardInterrupt:
-        pass
     return run_dir
 
 
@@ -149,9 +148,7 @@ def test_an_intact_newest_checkpoint_gives_no_warning(nsga_run, qd_run, capsys, 
 
 
 @pytest.mark.parametrize("command", ["front", "repertoire"])
-def test_no_intact_checkpoint_is_one_line_and_status_2(
-    nsga_run, qd_run, tmp_path, capsys, command
-):
+def test_no_intact_checkpoint_is_one_line_and_status_2(nsga_run, qd_run, tmp_path, capsys, command):
     run = nsga_run if command == "front" else qd_run
     damaged = tmp_path / run.name
     shutil.copytree(run, damaged)
