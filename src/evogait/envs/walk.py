@@ -35,7 +35,7 @@ import numpy as np
 from evogait import units
 from evogait.envs.chain import ActionSchedule
 from evogait.errors import InputError
-from evogait.evolve.config import SimulateOptions, _validate
+from evogait.evolve.config import SimulateOptions, validate_section
 from evogait.fitness import FitnessConfig, fitness_of
 from evogait.metrics import compute_metrics
 from evogait.robot import DEFAULT_ROBOT, ROBOTS, pose
@@ -131,7 +131,9 @@ def _fitness_config(fitness: FitnessConfig | Mapping | None) -> FitnessConfig:
     key: ``BioloidWalkEnv: fitness: energy: Input should be a valid number, got 'x'``)."""
     if isinstance(fitness, FitnessConfig):
         return fitness
-    return _validate(FitnessConfig, {} if fitness is None else fitness, f"{SOURCE}: fitness", None)
+    return validate_section(
+        FitnessConfig, {} if fitness is None else fitness, f"{SOURCE}: fitness", None
+    )
 
 
 class _Hold:
@@ -198,7 +200,7 @@ def simulate_options(**values: Any) -> SimulateOptions:
         if value is None:
             continue
         data[key] = value.item() if isinstance(value, np.generic) else value
-    return _validate(SimulateOptions, data, SOURCE, None)
+    return validate_section(SimulateOptions, data, SOURCE, None)
 
 
 class BioloidWalkEnv(gym.Env):

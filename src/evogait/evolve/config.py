@@ -746,7 +746,7 @@ def parse_config(
     data, moved = _sectioned(data, source)
     # A moved key is named as written, or by the label given for that spelling.
     names = {path: labels.get(written, written) for path, written in moved.items()}
-    return _validate(RunConfig, data, source, {**names, **labels})
+    return validate_section(RunConfig, data, source, {**names, **labels})
 
 
 def _path(key: str) -> list[str]:
@@ -799,7 +799,20 @@ def with_overrides(
     return parse_config(data, source, labels)
 
 
-def _validate(model: type[_M], data: Any, source: str, labels: Mapping[str, str] | None) -> _M:
+def validate_section(
+    model: type[_M], data: Any, source: str, labels: Mapping[str, str] | None = None
+) -> _M:
+    """``model`` validated from ``data``, else one ConfigError line naming ``source``.
+
+    Args:
+      model: the pydantic section (``RunConfig``, ``FitnessConfig``, ``SimulateOptions``).
+      data: the table, as a config file or the command line gives it.
+      source: what to name in the message (a file, "command line", an environment).
+      labels: dotted field name -> what the user called it (a flag), if not the field.
+
+    Returns:
+      The validated section.
+    """
     try:
         return model.model_validate(data)
     except ValidationError as exc:
@@ -832,7 +845,7 @@ class SimulateOptions(Section):
 
 def parse_options(data: Any, labels: Mapping[str, str] | None = None) -> SimulateOptions:
     """Validate command-line options of model/simulate; ConfigError naming the flag."""
-    return _validate(SimulateOptions, data, "command line", labels)
+    return validate_section(SimulateOptions, data, "command line", labels)
 
 
 # The README's main job: a short evolution on the light model that finishes in minutes
