@@ -15,6 +15,15 @@ Importing this package also picks the headless OpenGL backend as ``evogait video
 ``MUJOCO_GL`` to the first of EGL, OSMesa that renders), before the environment imports
 MuJoCo, so that ``render()`` works on a machine without a display.
 
+The environment is ``walk.BioloidWalkEnv``; ``options`` checks its arguments as the
+command line does, ``actions`` says what an action means, ``observation`` what the policy
+reads, ``chain`` feeds the actions through the servo goal chain.
+
+May import: ``sim`` (through its public names: ``sim.sensors``, ``sim.rollout``),
+``robot``, ``robust``, ``fitness``, ``metrics``, ``evolve``'s config validation and
+``SimulateOptions``, ``cli.common.Number`` and ``viz.gl``; nothing imports ``envs``
+but the entry points below.
+
 Example:
   >>> import gymnasium as gym
   >>> import evogait.envs

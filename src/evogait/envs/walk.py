@@ -33,51 +33,44 @@ import mujoco
 import numpy as np
 
 from evogait import units
+from evogait.envs.actions import (
+    ACTIONS,
+    DEFAULT_ACTION_SCALE_RAD,
+    MAX_ACTION_SCALE_RAD,
+    ActionUnits,
+)
 from evogait.envs.chain import ActionSchedule
+from evogait.envs.observation import observation_space, observe
+from evogait.envs.options import (
+    SOURCE,
+    angles,
+    fitness_config,
+    number,
+    robot_params,
+    short,
+    simulate_options,
+)
 from evogait.errors import InputError
-from evogait.evolve.config import SimulateOptions, validate_section
 from evogait.fitness import FitnessConfig, fitness_of
 from evogait.metrics import compute_metrics
-from evogait.robot import DEFAULT_ROBOT, ROBOTS, pose
+from evogait.robot import DEFAULT_ROBOT, pose
 from evogait.robot.actuators import ctrl_of
 from evogait.robot.build import build_model
-from evogait.robot.params import SERVO_MODELS, RobotParams
+from evogait.robot.params import RobotParams
 from evogait.robust.config import RandomiseConfig, resolve_ranges
 from evogait.robust.sampler import variants
 from evogait.sim.gyro import Gyro, gyro_columns
-from evogait.sim.rollout import (
-    MAX_HEIGHT_M,
-    MAX_SPEED_M_S,
-    _SensorLayout,
-    _trajectory,
-    initial_states,
-)
+from evogait.sim.rollout import MAX_HEIGHT_M, MAX_SPEED_M_S, initial_states
 from evogait.sim.scenario import Scenario
+from evogait.sim.sensors import SensorLayout, trajectory_from_samples
 from evogait.sim.servo import command_profile
 from evogait.sim.trajectory import Trajectory
 
-ACTIONS = ("offset", "normalised", "ticks")
-"""Action units: 'offset' [-1, 1] times ``action_scale_rad`` about the reset pose (a zero
-action stands; the default of ``BioloidWalk-v1``), 'normalised' [-1, 1] over each servo's
-tick range (0 is the centre tick; the default of ``BioloidWalk-v0`` and of the class), or
-'ticks', the goal-position register (0..1023 on the Type A; rounded by the chain)."""
-DEFAULT_ACTION_SCALE_RAD = 0.3
-"""Offset of a full action (+-1) in rad (17 deg), as MuJoCo Playground's OP3 tasks."""
-MAX_ACTION_SCALE_RAD = math.pi
-"""Largest ``action_scale_rad``: half a turn (the AX-12's 300 deg span is 5.2 rad)."""
 MAX_SETTLE_S = 10.0
 """Longest ``settle_s``: ten times the 1 s the robot needs to come to rest (a reset
 simulates it: 4000 physics steps, about 0.4 s)."""
 RESET_OPTIONS = ("init_pose",)
 """Keys ``reset(options=...)`` accepts."""
-SOURCE = "BioloidWalkEnv"
-"""What the environment's error messages start with."""
-SPEED_UNIT_RAD_S = 0.111 * 2.0 * np.pi / 60.0
-"""One unit of the AX-12 present-speed register (address 38): 0.111 rpm."""
-SPEED_MAX_UNITS = 1023
-"""Largest magnitude of the present-speed register (bit 10 is the direction)."""
-GYRO_MAX_COUNTS = 1023
-"""The CM-530's 10-bit ADC (``sim.gyro.ADC_MAX``)."""
 THROWN = "non-physical motion (the robot was thrown: interpenetrating links?)"
 """``Simulator.run``'s error for a rollout whose P flew (``rollout.MAX_SPEED_M_S``)."""
 DEFAULT_DURATION_S = 10.0
@@ -89,53 +82,6 @@ class ResetNeeded(InputError, gym.error.ResetNeeded):  # noqa: N818 - Gymnasium'
     terminated or truncated: Gymnasium's ``ResetNeeded``, and an evogait ``InputError``."""
 
 
-def _number(name: str, value: Any, kind: type, lo: float, hi: float) -> Any:
-    """``value`` parsed as the command line parses a numeric flag (``cli.common.Number``:
-    finite, a whole number for ``int``, within lo..hi), or ``InputError`` naming ``name``."""
-    import click
-
-    from evogait.cli.common import Number
-
-    if isinstance(value, np.generic):
-        value = value.item()
-    try:
-        return Number(kind, lo, hi).convert(value, None, None)
-    except click.BadParameter as exc:
-        raise InputError(f"{SOURCE}: {name}: {exc.message}") from None
-
-
-def _angles(value: Any, j: int, name: str) -> np.ndarray:
-    """``value`` as (j,) finite floats, or ``InputError`` naming ``name`` (shape first:
-    ``np.clip`` would broadcast a wrong length and keep a NaN)."""
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{SOURCE}: {name} must be {j} numbers, got {_short(value)}") from None
-    if a.shape != (j,):
-        raise InputError(f"{SOURCE}: {name} needs shape ({j},), got shape {a.shape}")
-    bad = np.flatnonzero(~np.isfinite(a))
-    if bad.size:
-        i = int(bad[0])
-        raise InputError(f"{SOURCE}: {name}[{i}] is {a[i]}: every value must be finite")
-    return a
-
-
-def _short(value: Any) -> str:
-    from evogait.gait.base import short_repr
-
-    return short_repr(value)
-
-
-def _fitness_config(fitness: FitnessConfig | Mapping | None) -> FitnessConfig:
-    """The ``[fitness]`` weights, validated as a config file's table (one line naming the
-    key: ``BioloidWalkEnv: fitness: energy: Input should be a valid number, got 'x'``)."""
-    if isinstance(fitness, FitnessConfig):
-        return fitness
-    return validate_section(
-        FitnessConfig, {} if fitness is None else fitness, f"{SOURCE}: fitness", None
-    )
-
-
 class _Hold:
     """A 'gait' standing in one pose: what ``initial_states`` places on the floor."""
 
@@ -145,62 +91,6 @@ class _Hold:
 
     def joint_targets(self, time_s: np.ndarray) -> np.ndarray:
         return np.repeat(self.pose_rad[None], len(np.atleast_1d(time_s)), axis=0)
-
-
-def robot_params(
-    robot: str | Path | RobotParams = DEFAULT_ROBOT,
-    mass_kg: float | None = None,
-    servo: str = "measured",
-    moving_speed: int = 0,
-) -> RobotParams:
-    """The robot ``--robot`` names (a key of ``ROBOTS`` or a robot .toml), as ``simulate``
-    builds it: the robot's 'vrep' mass preset unless ``mass_kg``, the servo model, then a
-    robot file's identified parameters, then ``moving_speed`` on every servo.
-
-    ``mass_kg`` and ``moving_speed`` are checked by ``simulate``'s own bounds
-    (``SimulateOptions``: 0.1..10 kg, a whole 0..1023), also for a ``RobotParams``, which
-    is returned as given.
-
-    Raises:
-      InputError: one line naming the bad argument.
-    """
-    from evogait.robot.file import load_robot_file
-
-    opts = simulate_options(mass_kg=mass_kg, moving_speed=moving_speed)
-    if isinstance(robot, RobotParams):
-        return robot
-    name, rf = str(robot), None
-    if name not in ROBOTS:
-        if not (name.endswith(".toml") or Path(name).exists()):
-            raise InputError(
-                f"{name!r} is neither a robot ({', '.join(ROBOTS)}) nor a robot file (.toml)"
-            )
-        rf = load_robot_file(name)
-        name = rf.robot
-    if servo not in SERVO_MODELS:
-        raise InputError(f"unknown servo model {servo!r}; choose one of: {', '.join(SERVO_MODELS)}")
-    kg = ROBOTS[name].mass_presets_kg["vrep"] if opts.mass_kg is None else opts.mass_kg
-    if rf is not None:
-        params = rf.params(kg, servo_model=servo)
-    else:
-        params = RobotParams(mass_kg=kg, name=name, servo=SERVO_MODELS[servo])
-    return replace(params, servo=replace(params.servo, moving_speed=opts.moving_speed))
-
-
-def simulate_options(**values: Any) -> SimulateOptions:
-    """``mass_kg``, ``moving_speed`` and ``duration_s`` checked as ``evogait simulate``
-    checks ``--mass``, ``--moving-speed`` and ``--duration`` (``SimulateOptions``, strict:
-    NaN, infinities, bools and fractional speeds are refused); None keeps a default.
-
-    Raises:
-      InputError: a ``ConfigError``, one line ``BioloidWalkEnv: key: why, got value``.
-    """
-    data = {}
-    for key, value in values.items():
-        if value is None:
-            continue
-        data[key] = value.item() if isinstance(value, np.generic) else value
-    return validate_section(SimulateOptions, data, SOURCE, None)
 
 
 class BioloidWalkEnv(gym.Env):
@@ -298,22 +188,22 @@ class BioloidWalkEnv(gym.Env):
         self.duration_s = float(opts.duration_s)
         if action not in ACTIONS:
             raise InputError(
-                f"{SOURCE}: unknown action {_short(action)}; choose one of: {', '.join(ACTIONS)}"
+                f"{SOURCE}: unknown action {short(action)}; choose one of: {', '.join(ACTIONS)}"
             )
         self.action_kind = action
         self.action_scale_rad = float(
-            _number("action_scale_rad", action_scale_rad, float, 1e-3, MAX_ACTION_SCALE_RAD)
+            number("action_scale_rad", action_scale_rad, float, 1e-3, MAX_ACTION_SCALE_RAD)
         )
-        self.weights = _fitness_config(fitness)
+        self.weights = fitness_config(fitness)
         if render_mode not in (None, "rgb_array"):
             raise InputError(
-                f"{SOURCE}: render_mode must be None or 'rgb_array', got {_short(render_mode)}"
+                f"{SOURCE}: render_mode must be None or 'rgb_array', got {short(render_mode)}"
             )
         self.render_mode = render_mode
         if not (ranges is None or isinstance(ranges, (str, Path, RandomiseConfig))):
             raise InputError(
                 f"{SOURCE}: ranges must be None, 'default', 'field', a file or a "
-                f"RandomiseConfig, got {_short(ranges)}"
+                f"RandomiseConfig, got {short(ranges)}"
             )
         self.base = robot_params(robot, mass_kg, servo, moving_speed)
         self.spec_robot = spec = self.base.spec
@@ -321,13 +211,13 @@ class BioloidWalkEnv(gym.Env):
         # A tick shorter than a physics step would own no physics step: the chain would
         # then ask for the goal of a tick not sent yet.
         period = self.base.servo.control_period_s if control_period_s is None else control_period_s
-        self.control_step_s = float(_number("control_period_s", period, float, dt, 1.0))
-        settle = _number("settle_s", settle_s, float, dt, MAX_SETTLE_S)
+        self.control_step_s = float(number("control_period_s", period, float, dt, 1.0))
+        settle = number("settle_s", settle_s, float, dt, MAX_SETTLE_S)
         # The frame must fit the model's offscreen buffer (checked before any GL call).
         built = build_model(self.base)
         max_w, max_h = int(built.vis.global_.offwidth), int(built.vis.global_.offheight)
-        self.width = int(_number("width", width, int, 1, max_w))
-        self.height = int(_number("height", height, int, 1, max_h))
+        self.width = int(number("width", width, int, 1, max_w))
+        self.height = int(number("height", height, int, 1, max_h))
         if isinstance(ranges, RandomiseConfig) or ranges is None:
             self.ranges = ranges
         else:
@@ -340,28 +230,15 @@ class BioloidWalkEnv(gym.Env):
         except ValueError as exc:
             raise InputError(f"{SOURCE}: {exc}") from None
 
-        j = spec.num_servos
         self.ids = np.asarray(spec.servo_ids)
         self.lo_rad, self.hi_rad = units.servo_range_rad(robot=spec)
         self.lo_ticks, self.hi_ticks = units.tick_limits(robot=spec)
         self.init_pose = self._pose(init_pose, "init_pose")
         self.reset_pose = self.init_pose
         """The pose of the current episode (``reset(options={'init_pose': ...})``)."""
-        if action == "ticks":
-            self.action_space = gym.spaces.Box(
-                self.lo_ticks.astype(np.float32), self.hi_ticks.astype(np.float32), (j,), np.float32
-            )
-        else:
-            self.action_space = gym.spaces.Box(-1.0, 1.0, (j,), np.float32)
-        q = np.float32
-        low = np.concatenate(
-            [self.lo_ticks, np.full(j, -SPEED_MAX_UNITS), -np.ones(4), np.zeros(4)]
-        ).astype(q)
-        high = np.concatenate(
-            [self.hi_ticks, np.full(j, SPEED_MAX_UNITS), np.ones(4), np.full(2, GYRO_MAX_COUNTS)]
-        )
-        high = np.concatenate([high, np.ones(2)]).astype(q)
-        self.observation_space = gym.spaces.Box(low, high, dtype=q)
+        self.units = ActionUnits(action, self.action_scale_rad, spec)
+        self.action_space = self.units.space()
+        self.observation_space = observation_space(spec)
         self._ended: str | None = None
         self._renderer = None
         self._view_model = self._view_data = None
@@ -375,7 +252,7 @@ class BioloidWalkEnv(gym.Env):
         spec = self.spec_robot
         if value is None:
             value = pose.ready_pose_rad(spec)
-        return np.clip(_angles(value, spec.num_servos, name), self.lo_rad, self.hi_rad)
+        return np.clip(angles(value, spec.num_servos, name), self.lo_rad, self.hi_rad)
 
     def goal_rad(self, action: np.ndarray) -> np.ndarray:
         """(J,) goals in rad of an action (clipped to the action space, then, for 'offset',
@@ -385,26 +262,13 @@ class BioloidWalkEnv(gym.Env):
           InputError: the action is not J numbers, or one is NaN or infinite (MuJoCo would
             otherwise zero the controls silently).
         """
-        a = _angles(action, self.spec_robot.num_servos, "action")
-        if self.action_kind == "offset":
-            goal = self.reset_pose + self.action_scale_rad * np.clip(a, -1.0, 1.0)
-            return np.clip(goal, self.lo_rad, self.hi_rad)
-        if self.action_kind == "normalised":
-            a = np.clip(a, -1.0, 1.0)
-            return self.lo_rad + (a + 1.0) * 0.5 * (self.hi_rad - self.lo_rad)
-        ticks = np.clip(a, self.lo_ticks, self.hi_ticks)
-        return units.ticks_to_rad(ticks, robot=self.spec_robot)
+        return self.units.goal_rad(action, self.reset_pose)
 
     def action_of(self, goal_rad: np.ndarray) -> np.ndarray:
         """The action (float64) that sends ``goal_rad`` (inverse of ``goal_rad``; an
         'offset' action is relative to the current episode's reset pose and may lie
         outside [-1, 1] for a goal farther than ``action_scale_rad``)."""
-        g = np.asarray(goal_rad, dtype=float)
-        if self.action_kind == "offset":
-            return (g - self.reset_pose) / self.action_scale_rad
-        if self.action_kind == "normalised":
-            return 2.0 * (g - self.lo_rad) / (self.hi_rad - self.lo_rad) - 1.0
-        return units.rad_to_ticks(g, robot=self.spec_robot)
+        return self.units.action_of(goal_rad, self.reset_pose)
 
     # ------------------------------------------------------------------ reset
     def _variant(self) -> RobotParams:
@@ -418,11 +282,11 @@ class BioloidWalkEnv(gym.Env):
         if options is None:
             return self.init_pose
         if not isinstance(options, Mapping):
-            raise InputError(f"{SOURCE}: reset options must be a dict, got {_short(options)}")
+            raise InputError(f"{SOURCE}: reset options must be a dict, got {short(options)}")
         for key in options:
             if key not in RESET_OPTIONS:
                 raise InputError(
-                    f"{SOURCE}: unknown reset option {_short(key)}; accepted: "
+                    f"{SOURCE}: unknown reset option {short(key)}; accepted: "
                     f"{', '.join(RESET_OPTIONS)}"
                 )
         return self._pose(options.get("init_pose"), "options['init_pose']")
@@ -456,7 +320,7 @@ class BioloidWalkEnv(gym.Env):
         self.total_steps = self.settle_steps + self.gait_steps + 1  # as Simulator.run
         self.chunk = int(round(sc.chunk_s / dt))
         self.z_fall_m, self.penalty_m = pose.fall_limits(model, params.spec)
-        self.layout = _SensorLayout(model, params.spec)
+        self.layout = SensorLayout(model, params.spec)
         try:
             self._gyro_cols = gyro_columns(model)
         except ValueError:
@@ -635,18 +499,9 @@ class BioloidWalkEnv(gym.Env):
         return f if np.isfinite(f) else self._score
 
     def _observation(self) -> np.ndarray:
-        sd, lay = self._sd, self.layout
-        offsets = self.schedule.zero_offset_ticks
-        ticks = units.rad_to_ticks(sd[lay.qpos], robot=self.spec_robot)
-        if offsets is not None:
-            ticks = ticks - offsets
-        ticks = np.clip(np.round(ticks), self.lo_ticks, self.hi_ticks)
-        speed = np.clip(np.round(sd[lay.qvel] / SPEED_UNIT_RAD_S), -1023, 1023) + 0.0
-        quat = np.clip(sd[lay.torso_quat], -1.0, 1.0)
-        gyro = np.array(self.gyro.read() if self._gyro_cols is not None else (0, 0), float)
-        feet = np.array([float(sd[c][0] > 0) for c in lay.feet])
-        obs = np.concatenate([ticks, speed, quat, gyro, feet]).astype(np.float32)
-        return obs
+        gyro = self.gyro.read() if self._gyro_cols is not None else (0, 0)
+        zero = self.schedule.zero_offset_ticks
+        return observe(self._sd, self.layout, self.spec_robot, zero, gyro)
 
     def _info(self) -> dict[str, Any]:
         lay = self.layout
@@ -664,13 +519,12 @@ class BioloidWalkEnv(gym.Env):
         self._need_reset("episode_trajectory")
         sd = np.array(self._rows) if self._rows else np.empty((0, self._sd.size))
         target = np.array(self._targets) if self._targets else np.empty((0, self.ids.size))
-        traj = _trajectory(
+        traj = trajectory_from_samples(
             sd,
             target,
             self.layout,
             self.scenario,
             _Hold(self.reset_pose),
-            self.model,
             self.error is not None,
             self.error,
             self.every * self.dt,

@@ -26,6 +26,7 @@ from evogait.robot.build import build_model
 from evogait.robot.params import RobotParams
 from evogait.robot.spec import RobotSpec
 from evogait.sim.scenario import Scenario
+from evogait.sim.sensors import SensorLayout, trajectory_from_samples
 from evogait.sim.servo import GoalSchedule, command_profile
 from evogait.sim.trajectory import Trajectory
 
@@ -50,39 +51,6 @@ class GaitLike(Protocol):
     period_s: float
 
     def joint_targets(self, time_s: np.ndarray) -> np.ndarray: ...
-
-
-class _SensorLayout:
-    """Column slices of the robot's named sensors in ``sensordata``."""
-
-    def __init__(self, model: mujoco.MjModel, robot: RobotSpec):
-        def cols(name: str) -> slice:
-            s = model.sensor(name)
-            return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
-
-        self.cols = cols
-
-        def block(kind: str) -> np.ndarray:
-            names = robot.joint_sensors(kind)
-            return np.concatenate([np.arange(cols(n).start, cols(n).stop) for n in names])
-
-        self.p_pos = cols(robot.tracked_pos_sensor)
-        self.torso_quat = cols(robot.torso_quat_sensor)
-        self.feet = [cols(n) for n in robot.foot_contact_sensors]
-        self.ground = cols(robot.ground_contact_sensor)
-        self.soles = [cols(n) for n in robot.sole_sites]
-        self.qpos = block("pos")
-        self.qvel = block("vel")
-        self.force = block("frc")
-
-
-def _contact(sd: np.ndarray, cols: slice) -> tuple[np.ndarray, np.ndarray]:
-    """(force (n, 3), centre of pressure (n, 3) or NaN) of a 'found force pos' netforce sensor."""
-    block = sd[:, cols]
-    found = block[:, 0] > 0
-    force = block[:, 1:4]
-    pos = np.where(found[:, None], block[:, 4:7], np.nan)
-    return force, pos
 
 
 class Simulator:
@@ -287,7 +255,7 @@ def _simulate(
     chunk = int(round(sc.chunk_s / dt))
     z_fall, _ = pose.fall_limits(model, robot)
     speed = sc.robot.servo.speed_limit_rad_s
-    layout = _SensorLayout(model, robot)
+    layout = SensorLayout(model, robot)
     extra_cols = {name: layout.cols(name) for name in chunk_sensors}
     num_servos = robot.num_servos
 
@@ -358,13 +326,12 @@ def _simulate(
                 active[i] = False
         j0 += n
     return [
-        _trajectory(
+        trajectory_from_samples(
             np.concatenate(records[i]),
             np.concatenate(targets[i]),
             layout,
             sc,
             gaits[i],
-            model,
             bool(unstable[i]),
             errors[i],
             every * dt,
@@ -399,44 +366,3 @@ def _finite_prefix(states: np.ndarray, sensordata: np.ndarray, j0: int, dt: floa
     good &= np.isfinite(states).all(axis=1) & np.isfinite(sensordata).all(axis=1)
     bad = np.flatnonzero(~good)
     return int(bad[0]) if bad.size else states.shape[0]
-
-
-def _trajectory(
-    sd: np.ndarray,
-    target: np.ndarray,
-    layout: _SensorLayout,
-    sc: Scenario,
-    gait: GaitLike,
-    model: mujoco.MjModel,
-    unstable: bool,
-    error: str | None,
-    record_dt: float,
-    sim_steps: int,
-    play_s: float,
-) -> Trajectory:
-    qvel = sd[:, layout.qvel]
-    # The servo's output torque includes its back-EMF term (modelled as joint damping).
-    torque = sd[:, layout.force] - sc.robot.servo.damping_nms_per_rad * qvel
-    feet = [_contact(sd, cols) for cols in layout.feet]
-    ground_force, zmp = _contact(sd, layout.ground)
-    del ground_force
-    return Trajectory(
-        time_s=np.arange(sd.shape[0]) * record_dt,
-        p_pos=sd[:, layout.p_pos],
-        torso_quat=sd[:, layout.torso_quat],
-        qpos=sd[:, layout.qpos],
-        qvel=qvel,
-        torque=torque,
-        target=target,
-        foot_force=np.stack([f for f, _ in feet], axis=1),
-        cop=np.stack([c for _, c in feet], axis=1),
-        zmp=zmp,
-        sole_pos=np.stack([sd[:, s] for s in layout.soles], axis=1),
-        period_s=float(gait.period_s),
-        num_cycles=sc.num_cycles,
-        mass_kg=float(sc.robot.mass_kg),
-        unstable=unstable,
-        error=error,
-        # play_s: the gait time the rollout was to cover (cycles x period, or duration_s).
-        extra={"sim_steps": sim_steps, "play_s": play_s, "timed": sc.duration_s is not None},
-    )

@@ -19,7 +19,7 @@ A world that fell or went unstable stops at the end of its chunk (``Scenario.chu
 as on the CPU; it keeps stepping (masked, nothing recorded) while others go on, and the
 host stops when every world is done, reading one flag per world per chunk. On CUDA a
 block of steps is captured once as a graph and replayed. Only the recorded rows come
-back, and ``sim.rollout._trajectory`` turns them into the same ``Trajectory`` the CPU
+back, and ``sim.sensors.trajectory_from_samples`` turns them into the same ``Trajectory`` the CPU
 backend gives, so scoring is shared.
 
 Warp works in float32 and its solver is not CPU MuJoCo's, so results are close to, not
@@ -48,11 +48,10 @@ from evogait.sim.rollout import (
     GaitLike,
     _check_robot,
     _robot_for,
-    _SensorLayout,
-    _trajectory,
     initial_states,
 )
 from evogait.sim.scenario import Scenario
+from evogait.sim.sensors import SensorLayout, trajectory_from_samples
 from evogait.sim.servo import GoalSchedule
 from evogait.sim.trajectory import Trajectory
 
@@ -320,7 +319,7 @@ class WarpSimulator:
         settle = int(round(sc.settle_s / dt))
         every = int(round(sc.record_dt / dt))
         chunk = int(round(sc.chunk_s / dt))
-        layout = _SensorLayout(mjm, sc.robot.spec)
+        layout = SensorLayout(mjm, sc.robot.spec)
         nservo = sc.robot.spec.num_servos
         h = _host_inputs(worlds, host, index, models, sc, settle, every)
         total, qpos0, qvel0, qidx = h.total, h.qpos0, h.qvel0, h.qidx
@@ -393,13 +392,12 @@ class WarpSimulator:
         steps_run = a["steps_run"].numpy()
         rec = a["rec"].numpy()  # float32: a big batch's rows would double as float64
         return [
-            _trajectory(
+            trajectory_from_samples(
                 rec[i, : nrec[i]].astype(float),
                 h.targets[i][: nrec[i]],
                 layout,
                 replace(sc, robot=w.params),
                 w.gait,
-                models[w.params],
                 bool(status[i] != 0),
                 _ERRORS.get(int(status[i])),
                 every * dt,
