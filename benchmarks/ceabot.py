@@ -57,13 +57,13 @@ from pathlib import Path
 from evogait.balance import BalanceConfig
 from evogait.balance.loop import run_balanced
 from evogait.errors import EvogaitError, InputError
-from evogait.hardware.calibration import load_calibration
-from evogait.hardware.mtn import motion_to_gait, read_motion
 from evogait.metrics import speed_m_s
+from evogait.motionfile.read import motion_to_gait, read_motion
 from evogait.robot.params import RobotParams, check_mass_kg
 from evogait.score import score_batch
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
+from evogait.transfer.calibration import load_calibration
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURE = ROOT / "tests/data/ceabot/ceabot_fast.mtn"

@@ -33,13 +33,13 @@ from evogait.evolve.timebase import followable_period_s
 from evogait.fitness import FitnessConfig
 from evogait.gait import load_gait
 from evogait.gait.base import MAX_PERIOD_S, MIN_PERIOD_S
-from evogait.hardware.calibration import DEFAULT_SPEED_CAP
 from evogait.robot.params import RobotParams
 from evogait.robust.config import resolve_ranges
 from evogait.robust.robustness import robustness
 from evogait.score import simulate_and_score
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP
 
 UNIT_RAD_S = 0.111 * 2.0 * math.pi / 60.0
 """One AX-12 moving-speed unit: 0.111 rpm."""

@@ -84,9 +84,8 @@ from evogait.cli.common import SEED, OneLineArgumentParser, argparse_number
 from evogait.errors import EvogaitError, InputError
 from evogait.evaluate.config import MAX_WORKERS
 from evogait.gait import Gait, load_gait
-from evogait.hardware.calibration import load_calibration
-from evogait.hardware.mtn import motion_to_gait, read_motion
 from evogait.metrics import walked_time
+from evogait.motionfile.read import motion_to_gait, read_motion
 from evogait.robot.params import RobotParams, check_mass_kg
 from evogait.robust import RandomiseConfig, apply, draws, quantiles
 from evogait.robust.config import resolve_ranges
@@ -96,6 +95,7 @@ from evogait.score import simulate_and_score
 from evogait.sim.config import MAX_SIMULATED_S, MIN_DURATION_S
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
+from evogait.transfer.calibration import load_calibration
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_MTN = ROOT / "tests/data/stock_typea/typea_loops.mtn"

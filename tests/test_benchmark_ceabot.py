@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from evogait.hardware.mtn import motion_keyframes, read_motion
+from evogait.motionfile.read import motion_keyframes, read_motion
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks/ceabot.py"

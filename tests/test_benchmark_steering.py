@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from evogait.hardware.mtn import motion_keyframes, read_motion
+from evogait.motionfile.read import motion_keyframes, read_motion
 from evogait.robust import RandomiseConfig
 
 ROOT = Path(__file__).resolve().parents[1]

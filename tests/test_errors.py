@@ -18,7 +18,7 @@ def test_library_errors_derive_from_the_hierarchy_and_keep_their_bases():
     from evogait.evolve.config import ConfigError
     from evogait.evolve.rundir import RunDirError
     from evogait.gait import GaitFileError
-    from evogait.hardware import errors as hw
+    from evogait.transfer import errors as hw
     from evogait.viz.gl import RenderError
     from evogait.viz.rundata import RunReadError
 

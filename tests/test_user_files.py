@@ -30,15 +30,15 @@ from evogait.balance.config import gait_balance, load_balance
 from evogait.errors import InputError
 from evogait.evolve.config import load_config
 from evogait.gait import load_gait, load_gait_file
-from evogait.hardware.calibration import CalibrationError, calibration_from_dict, load_calibration
-from evogait.hardware.driver import parse_keys
-from evogait.hardware.mtn import read_motion
-from evogait.hardware.mtn_set import motion_set
-from evogait.hardware.recording import load_recording
+from evogait.live.steering import parse_keys
+from evogait.motionfile.dropin import motion_set
+from evogait.motionfile.read import read_motion
+from evogait.recording import load_recording
 from evogait.robot.file import load_robot_file
 from evogait.robust.config import load_ranges
 from evogait.steer import builtin_set, load_set
 from evogait.steer.plan import compile_plan, load_plan
+from evogait.transfer.calibration import CalibrationError, calibration_from_dict, load_calibration
 
 BASE = Path(__file__).resolve().parent / "data" / "stock_typea" / "typea_blocks.mtn"
 HUGE = "9" * 5000

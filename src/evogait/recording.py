@@ -43,8 +43,8 @@ import numpy as np
 
 from evogait.atomic import atomic_write_text
 from evogait.errors import InputError
-from evogait.hardware.errors import HardwareError
 from evogait.robot import ROBOTS
+from evogait.transfer.errors import HardwareError
 from evogait.units import TICKS_MAX
 from evogait.userfile import load_json
 

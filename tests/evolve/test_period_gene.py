@@ -117,8 +117,8 @@ def test_an_evolving_period_run_resumes_bit_identically(tmp_path, strategy):
 
 def test_a_gait_clamped_to_the_speed_cap_plays_on_the_robot_without_lagging():
     from evogait.evolve.oscillator import Oscillator
-    from evogait.hardware.calibration import Calibration
-    from evogait.hardware.plan import make_plan, speed_shortfall
+    from evogait.transfer.calibration import Calibration
+    from evogait.transfer.playback import make_plan, speed_shortfall
 
     cfg = parse_config({**TINY, "search": {"representation": "oscillator",
                                            "period": {"evolve": True}}})  # fmt: skip

@@ -16,11 +16,11 @@ from evogait.cli import cli
 from evogait.evolve.config import migrate_config, parse_config
 from evogait.fitness import FitnessConfig
 from evogait.gait import MatrixGait, load_gait
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.plan import check_plan, make_plan, speed_shortfall
 from evogait.score import simulate_and_score
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.playback import check_plan, make_plan, speed_shortfall
 
 ROOT = Path(__file__).resolve().parents[2]
 

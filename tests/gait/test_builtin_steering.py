@@ -12,12 +12,12 @@ from click.testing import CliRunner
 from evogait.cli import cli
 from evogait.evolve.config import migrate_config, parse_config
 from evogait.gait import BUILTIN_GAITS, STEERING_GAITS, GaitFileError, load_gait, steering_gait
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.plan import check_plan, make_plan
 from evogait.robot.params import RobotParams
 from evogait.score import simulate_and_score
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.playback import check_plan, make_plan
 
 
 def _document(name: str) -> dict:

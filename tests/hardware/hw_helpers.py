@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from evogait.gait import MatrixGait
-from evogait.hardware.calibration import Calibration
 from evogait.robot.bioloid_a.constants import GAIT_IDS, READY_POSE_TICKS
+from evogait.transfer.calibration import Calibration
 
 PRESENT = {i: 512 + (i % 5) * 20 - 40 for i in range(1, 19)}
 """A limp robot's pose: the emulated servos' present positions."""

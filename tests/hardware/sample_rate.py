@@ -24,7 +24,7 @@ from hw_helpers import small_gait  # noqa: E402
 
 from evogait.cli import cli  # noqa: E402
 from evogait.gait import save_gait  # noqa: E402
-from evogait.hardware.recording import load_recording  # noqa: E402
+from evogait.recording import load_recording  # noqa: E402
 
 SAMPLES = {
     "18": ",".join(map(str, range(1, 19))),

@@ -20,7 +20,7 @@ from hw_helpers import LATENCY, PRESENT
 
 from evogait.cli import main
 from evogait.errors import InputError
-from evogait.hardware.bus import (
+from evogait.live.bus import (
     ADDR_TORQUE_ENABLE,
     BAUD_RATES,
     EXCHANGE_SLACK_MS,
@@ -30,7 +30,7 @@ from evogait.hardware.bus import (
     Bus,
     packet_timeout_ms,
 )
-from evogait.hardware.errors import BusSettingsError, ConnectionLostError, ServoError
+from evogait.transfer.errors import BusSettingsError, ConnectionLostError, ServoError
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
 BAD_LATENCY = ["nan", "inf", "-inf", "0", "256"]

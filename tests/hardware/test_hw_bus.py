@@ -17,9 +17,9 @@ from click.testing import CliRunner
 from hw_helpers import CAP, LATENCY, PRESENT, check_every_command_was_safe
 
 from evogait.cli import cli
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.plan import make_plan, ramp_speeds
 from evogait.robot.bioloid_a.constants import READY_POSE_TICKS
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.playback import make_plan, ramp_speeds
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
 
@@ -110,7 +110,7 @@ def test_play_refuses_goals_outside_the_servos_angle_limit_registers(tmp_path, g
 
 
 def test_emulator_sets_the_angle_limit_error_bit(tmp_path):
-    from evogait.hardware.bus import Bus
+    from evogait.live.bus import Bus
 
     with (
         AX12Bus(tmp_path, limits={5: (100, 200)}) as emu,
@@ -125,7 +125,7 @@ def test_emulator_sets_the_angle_limit_error_bit(tmp_path):
 
 
 def test_sync_write_bytes_on_the_wire(tmp_path):
-    from evogait.hardware.bus import Bus
+    from evogait.live.bus import Bus
 
     with AX12Bus(tmp_path) as emu, Bus(str(emu.path), latency_ms=100) as bus:
         goals, speeds = np.arange(18) + 500, np.full(18, 0x0123)

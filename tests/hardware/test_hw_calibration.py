@@ -8,22 +8,22 @@ import numpy as np
 import pytest
 
 from evogait.gait import MatrixGait
-from evogait.hardware.calibration import (
+from evogait.robot.bioloid_a.constants import ZERO_TICKS
+from evogait.transfer.calibration import (
     Calibration,
     calibration_from_reference_pose,
     default_limits,
     load_calibration,
     save_calibration,
 )
-from evogait.hardware.errors import CalibrationError, HardwareError, LimitError, OutputExistsError
-from evogait.hardware.plan import (
+from evogait.transfer.errors import CalibrationError, HardwareError, LimitError, OutputExistsError
+from evogait.transfer.playback import (
     make_plan,
     ramp_duration_ms,
     ramp_speeds,
     speed_shortfall,
     step_delays_ms,
 )
-from evogait.robot.bioloid_a.constants import ZERO_TICKS
 from evogait.units import RAD_PER_TICK, rad_to_ticks
 
 

@@ -12,10 +12,10 @@ from click.testing import CliRunner
 from cm530_build import ARM_CC, HERE, HOST_CC, build_host, run_program, sync_writes
 
 from evogait.cli import cli
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.cm530 import PROJECT_FILES, write_cm530_project
-from evogait.hardware.errors import OutputExistsError
-from evogait.hardware.plan import RAMP_SETTLE_MS, make_plan, ramp_duration_ms, ramp_speeds
+from evogait.cm530.gait_program import PROJECT_FILES, write_cm530_project
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.errors import OutputExistsError
+from evogait.transfer.playback import RAMP_SETTLE_MS, make_plan, ramp_duration_ms, ramp_speeds
 
 
 @pytest.fixture

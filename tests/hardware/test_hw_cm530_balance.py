@@ -23,9 +23,7 @@ from hw_helpers import small_gait
 from evogait.balance import BALANCE_IDS, BalanceConfig, LawState, rest_value, step
 from evogait.balance.loop import BalancedGait, BalanceLoop, chunk_steps
 from evogait.cli import main
-from evogait.gait import load_gait, save_gait
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.cm530 import (
+from evogait.cm530.gait_program import (
     BALANCE_FILES,
     BALANCE_LINE,
     NO_PC_GYRO,
@@ -33,12 +31,12 @@ from evogait.hardware.cm530 import (
     cm530_project_files,
     write_cm530_project,
 )
-from evogait.hardware.cm530_set import (
+from evogait.cm530.steer_program import (
     cm530_set_project_files,
     steer_tables,
     write_cm530_set_project,
 )
-from evogait.hardware.plan import RAMP_SETTLE_MS, make_plan, ramp_duration_ms
+from evogait.gait import load_gait, save_gait
 from evogait.robot.bioloid_a.constants import READY_POSE_TICKS
 from evogait.robot.params import RobotParams
 from evogait.sim.gyro import CALIBRATION_READINGS, Gyro
@@ -47,6 +45,8 @@ from evogait.sim.scenario import Scenario
 from evogait.sim.servo import control_period
 from evogait.steer.gaitset import builtin_set
 from evogait.steer.pieces import PIECES
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.playback import RAMP_SETTLE_MS, make_plan, ramp_duration_ms
 
 ON = BalanceConfig(enabled=True)
 COLS = np.asarray(BALANCE_IDS) - 1  # sync write groups are IDs 1..18 in order

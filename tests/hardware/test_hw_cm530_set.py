@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 from cm530_build import ARM_CC, HERE, HOST_CC, HOST_FLAGS, run_program, sync_writes
 
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.cm530 import TEMPLATE_SUFFIX, balance_lines, source_folder
-from evogait.hardware.cm530_set import (
+from evogait.cm530.gait_program import TEMPLATE_SUFFIX, balance_lines, source_folder
+from evogait.cm530.steer_program import (
     BUTTON_ROLES,
     NO_ROLE,
     PROJECT_FILES,
@@ -29,12 +28,13 @@ from evogait.hardware.cm530_set import (
     template_fields,
     write_cm530_set_project,
 )
-from evogait.hardware.errors import HardwareError, LimitError, OutputExistsError
-from evogait.hardware.plan import RAMP_SETTLE_MS, ramp_duration_ms, ramp_speeds
 from evogait.robot.bioloid_a.constants import READY_POSE_TICKS
 from evogait.steer.gaitset import ROLES, builtin_set, load_set
 from evogait.steer.pieces import PIECES, sample, set_pieces, to_ticks
 from evogait.steer.timeline import mean_pose, ramp_duration, speed_cap_rad_s
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.errors import HardwareError, LimitError, OutputExistsError
+from evogait.transfer.playback import RAMP_SETTLE_MS, ramp_duration_ms, ramp_speeds
 
 STEER = Path(str(steer_folder()))
 STOCK = Path(__file__).parents[1] / "data" / "stock_typea" / "typea_loops.mtn"

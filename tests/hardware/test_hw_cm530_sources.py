@@ -13,8 +13,7 @@ import pytest
 from cm530_build import ARM_CC, HERE, HOST_CC, HOST_FLAGS, build_host, run_program, sync_writes
 
 from evogait.balance import BalanceConfig
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.cm530 import (
+from evogait.cm530.gait_program import (
     BALANCE_FILES,
     PROJECT_FILES,
     TEMPLATE_SUFFIX,
@@ -22,7 +21,8 @@ from evogait.hardware.cm530 import (
     template_fields,
     write_cm530_project,
 )
-from evogait.hardware.plan import make_plan
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.playback import make_plan
 
 PACKAGE = Path(str(source_folder()))
 TEMPLATES = sorted(PACKAGE.glob("*" + TEMPLATE_SUFFIX))

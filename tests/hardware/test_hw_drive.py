@@ -20,9 +20,8 @@ from hw_helpers import CAP, LATENCY, PRESENT, check_every_command_was_safe, smal
 
 from evogait.cli import cli
 from evogait.errors import InputError
-from evogait.hardware.bus import HEALTH_INTERVAL_S, Bus
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.driver import (
+from evogait.live.bus import HEALTH_INTERVAL_S, Bus
+from evogait.live.steering import (
     IDLE_CYCLE_S,
     KeyState,
     TerminalKeys,
@@ -30,18 +29,19 @@ from evogait.hardware.driver import (
     parse_keys,
     terminal_keys,
 )
-from evogait.hardware.errors import (
-    ConnectionLostError,
-    HardwareError,
-    LimitError,
-    PlaybackInterruptedError,
-)
-from evogait.hardware.plan import ramp_speeds
 from evogait.robot.bioloid_a.constants import READY_POSE_TICKS
 from evogait.steer import GaitSet, builtin_set
 from evogait.steer.gaitset import ROLES
 from evogait.steer.pieces import sample, set_pieces, to_ticks
 from evogait.steer.timeline import speed_cap_rad_s
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.errors import (
+    ConnectionLostError,
+    HardwareError,
+    LimitError,
+    PlaybackInterruptedError,
+)
+from evogait.transfer.playback import ramp_speeds
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
 READY = np.asarray(READY_POSE_TICKS)

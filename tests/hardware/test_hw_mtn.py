@@ -8,10 +8,10 @@ from click.testing import CliRunner
 
 from evogait.cli import cli
 from evogait.gait import MatrixGait, load_gait
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.errors import LimitError, MotionFileError
-from evogait.hardware.mtn import motion_export, motion_to_gait, parse_motion
+from evogait.motionfile.read import motion_export, motion_to_gait, parse_motion
 from evogait.robot.bioloid_a.constants import GAIT_IDS, READY_POSE_TICKS, SERVO_IDS
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.errors import LimitError, MotionFileError
 from evogait.units import rad_to_ticks
 
 ENABLE = "enable=0 " + "1 " * 18 + "0 0 0 0 0 0 0"

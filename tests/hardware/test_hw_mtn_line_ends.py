@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from evogait.cli import main
-from evogait.hardware.errors import MotionFileError
-from evogait.hardware.mtn import read_motion
-from evogait.hardware.mtn_set import split_pages
+from evogait.motionfile.dropin import split_pages
+from evogait.motionfile.read import read_motion
+from evogait.transfer.errors import MotionFileError
 
 BASE = Path(__file__).resolve().parents[1] / "data" / "stock_typea" / "typea_blocks.mtn"
 WRITTEN = range(32, 104)

@@ -14,16 +14,16 @@ import pytest
 
 from evogait.cli import main
 from evogait.gait import MatrixGait, load_gait_file
-from evogait.hardware.calibration import load_calibration
-from evogait.hardware.mtn import read_motion, sample_keyframes
-from evogait.hardware.mtn_set import (
+from evogait.motionfile.dropin import (
     PARTS,
     follow_links,
     motion_set,
     split_pages,
     stock_links,
 )
+from evogait.motionfile.read import read_motion, sample_keyframes
 from evogait.steer import ROLES, STOCK_BLOCKS, builtin_set
+from evogait.transfer.calibration import load_calibration
 from evogait.units import rad_to_ticks
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "stock_typea"
@@ -313,7 +313,7 @@ def test_a_set_toml_maps_roles_to_gaits(tmp_path, capsys):
 
 
 def test_cm530_set_goes_to_the_set_project_writer(tmp_path, capsys):
-    pytest.importorskip("evogait.hardware.cm530_set")
+    pytest.importorskip("evogait.cm530.steer_program")
     folder = tmp_path / "fw"
     code = main(["export", "--format", "cm530-c", "--set", "builtin", "--out", str(folder)])
     captured = capsys.readouterr()

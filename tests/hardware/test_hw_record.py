@@ -12,13 +12,13 @@ from click.testing import CliRunner
 from hw_helpers import PRESENT, check_every_command_was_safe, small_gait
 
 from evogait.cli import cli, main
-from evogait.hardware.bus import Bus
-from evogait.hardware.calibration import Calibration, save_calibration
-from evogait.hardware.plan import make_plan
-from evogait.hardware.recorder import Recorder, decode_sample, signed
-from evogait.hardware.recorder import record as record_plan
-from evogait.hardware.recording import RecordingError, load_recording
+from evogait.live.bus import Bus
+from evogait.live.recorder import Recorder, decode_sample, signed
+from evogait.live.recorder import record as record_plan
+from evogait.recording import RecordingError, load_recording
 from evogait.robot.bioloid_a.constants import GAIT_IDS, READY_POSE_TICKS
+from evogait.transfer.calibration import Calibration, save_calibration
+from evogait.transfer.playback import make_plan
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
 

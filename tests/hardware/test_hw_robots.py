@@ -12,19 +12,19 @@ from click.testing import CliRunner
 from hw_helpers import small_gait
 
 from evogait.cli import cli
+from evogait.cm530.gait_program import cm530_project_files
 from evogait.gait import MatrixGait, save_gait
-from evogait.hardware.bus import Bus, play_gait, read_pose
-from evogait.hardware.calibration import (
+from evogait.live.bus import Bus, play_gait, read_pose
+from evogait.motionfile.read import motion_export, motion_to_gait, parse_motion
+from evogait.robot import ROBOTS, get_robot
+from evogait.transfer.calibration import (
     Calibration,
     calibration_from_dict,
     load_calibration,
     save_calibration,
 )
-from evogait.hardware.cm530 import cm530_project_files
-from evogait.hardware.errors import CalibrationError, HardwareError, LimitError
-from evogait.hardware.mtn import motion_export, motion_to_gait, parse_motion
-from evogait.hardware.plan import make_plan
-from evogait.robot import ROBOTS, get_robot
+from evogait.transfer.errors import CalibrationError, HardwareError, LimitError
+from evogait.transfer.playback import make_plan
 
 TYPE_A = get_robot("bioloid-a")
 LONG = "bioloid-a-long"

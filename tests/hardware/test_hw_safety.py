@@ -20,14 +20,14 @@ from hw_helpers import small_gait
 
 import evogait.gait
 from evogait.cli import cli, main
+from evogait.cm530.gait_program import write_cm530_project
 from evogait.gait import MatrixGait, SinusoidGait
-from evogait.hardware.bus import Bus, play_gait
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.cm530 import write_cm530_project
-from evogait.hardware.errors import HardwareError, LimitError
-from evogait.hardware.mtn import motion_export
-from evogait.hardware.plan import GaitPlan, check_commands, make_plan
+from evogait.live.bus import Bus, play_gait
+from evogait.motionfile.read import motion_export
 from evogait.robot.bioloid_a.constants import ZERO_TICKS
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.errors import HardwareError, LimitError
+from evogait.transfer.playback import GaitPlan, check_commands, make_plan
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
 PRESENT = {i: 512 + (i % 5) * 20 - 40 for i in range(1, 19)}

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from evogait.hardware.recording import (
+from evogait.recording import (
     Recording,
     RecordingError,
     load_recording,

@@ -12,9 +12,9 @@ import pytest
 from ground_truth import NOMINAL, TRUTH
 
 from evogait.cli import main
-from evogait.hardware.recording import Recording, recording_to_dict, save_recording
 from evogait.identify import synthetic
 from evogait.identify.replay import replay_error, segments
+from evogait.recording import Recording, recording_to_dict, save_recording
 from evogait.robot.file import load_robot_file
 from evogait.sim.rollout import Simulator
 

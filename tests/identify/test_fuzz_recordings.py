@@ -20,7 +20,8 @@ from hypothesis import strategies as st
 
 from evogait.cli import main
 from evogait.errors import InputError
-from evogait.hardware.recording import (
+from evogait.identify.replay import segments
+from evogait.recording import (
     FORMAT,
     FORMAT_VERSION,
     SLOPES,
@@ -29,7 +30,6 @@ from evogait.hardware.recording import (
     load_recording,
     recording_to_dict,
 )
-from evogait.identify.replay import segments
 from fuzzing import (
     GENERIC_SCALARS,
     assert_one_line,
@@ -39,7 +39,7 @@ from fuzzing import (
     mutations,
 )
 
-# The bounds of a loaded recording (evogait.hardware.recording), stated here as numbers.
+# The bounds of a loaded recording (evogait.recording), stated here as numbers.
 MAX_TIME_S = 86_400.0  # s from the first goal: a day
 TICKS_MAX = 1023  # goal and present position
 SIGNED_MAX = 1023  # present speed and load: 10-bit magnitude, a direction bit

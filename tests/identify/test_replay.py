@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from ground_truth import NOMINAL, TRUTH
 
-from evogait.hardware.recording import Recording, RecordingError
 from evogait.identify import replay
 from evogait.identify.replay import ReplayGait
+from evogait.recording import Recording, RecordingError
 from evogait.sim.rollout import Simulator
 
 

@@ -15,7 +15,6 @@ import pytest
 
 from evogait import units
 from evogait.gait import MatrixGait
-from evogait.hardware.plan import DEFAULT_STEP_MS
 from evogait.robot import pose
 from evogait.robot.actuators import ctrl_of
 from evogait.robot.build import build_model
@@ -23,6 +22,7 @@ from evogait.robot.params import Disturbance, RobotParams, ServoParams
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
 from evogait.sim.servo import GoalSchedule, control_period
+from evogait.transfer.playback import DEFAULT_STEP_MS
 
 TICK = units.RAD_PER_TICK  # 0.0051185 rad
 # Defaults by hand: 11.1 V of the 12 V rating; slope 32 measured at 17 N m/rad.

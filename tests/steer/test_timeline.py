@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from evogait.gait import MatrixGait, load_gait
-from evogait.hardware.calibration import load_calibration
 from evogait.robot import default_robot
 from evogait.robot.params import RobotParams
 from evogait.sim.rollout import Simulator
@@ -24,6 +23,7 @@ from evogait.steer.timeline import (
     ramp_duration,
     smoothstep,
 )
+from evogait.transfer.calibration import load_calibration
 
 CAP = speed_cap_rad_s(300)
 

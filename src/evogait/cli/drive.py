@@ -143,11 +143,11 @@ def drive(
 
 
 def _drive_robot(set_spec, port, baud, latency_ms, calibration_path, keys) -> None:  # noqa: ANN001
-    from evogait.hardware import driver
-    from evogait.hardware.bus import Bus
-    from evogait.hardware.calibration import load_calibration
-    from evogait.hardware.stop import StopOnSignal
+    from evogait.live import steering as driver
+    from evogait.live.bus import Bus
+    from evogait.live.stop import StopOnSignal
     from evogait.steer import load_set
+    from evogait.transfer.calibration import load_calibration
 
     gaits = load_set(set_spec)
     calibration = load_calibration(calibration_path, gaits.spec)

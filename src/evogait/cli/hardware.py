@@ -75,8 +75,8 @@ def _gait_name(gait_spec: str) -> str:
 def _gait_plan(gait_spec, cycles, calibration_path, speed, step_ms, clamp):  # noqa: ANN001, ANN202
     """The checked plan of GAIT for ``play`` and ``record`` (warnings on stderr)."""
     from evogait.gait import load_gait
-    from evogait.hardware.calibration import load_calibration
-    from evogait.hardware.plan import make_plan, speed_shortfall
+    from evogait.transfer.calibration import load_calibration
+    from evogait.transfer.playback import make_plan, speed_shortfall
 
     if cycles < 0:
         raise InputError(f"--cycles must be 0 (until Ctrl-C) or more, got {cycles}")
@@ -88,7 +88,7 @@ def _gait_plan(gait_spec, cycles, calibration_path, speed, step_ms, clamp):  # n
 
 
 def _step_ms(step_ms: float | None) -> float:
-    from evogait.hardware.plan import DEFAULT_STEP_MS
+    from evogait.transfer.playback import DEFAULT_STEP_MS
 
     return DEFAULT_STEP_MS if step_ms is None else step_ms
 
@@ -178,8 +178,8 @@ def export(
     """Export GAIT (built-in name or gait file), or a steering set (--set), for the
     physical robot."""
     from evogait.gait import load_gait
-    from evogait.hardware.calibration import load_calibration
-    from evogait.hardware.errors import check_output, write_text_atomic
+    from evogait.transfer.calibration import load_calibration
+    from evogait.transfer.errors import check_output, write_text_atomic
 
     if fmt != "mtn-set" and base_path is not None:
         raise InputError("--base applies to --format mtn-set only")
@@ -196,7 +196,7 @@ def export(
     gait = load_gait(gait_spec)
     calibration = load_calibration(calibration_path, gait.spec)
     if fmt == "mtn":
-        from evogait.hardware.mtn import motion_export
+        from evogait.motionfile.read import motion_export
 
         _no_balance(balance, fmt)
         if speed is not None or step_ms is not None:
@@ -207,8 +207,8 @@ def export(
         path = write_text_atomic(out, motion.text, force=force, inputs=inputs)
         click.echo(f"wrote {path}")
         return
-    from evogait.hardware.cm530 import write_cm530_project
-    from evogait.hardware.plan import make_plan, speed_shortfall
+    from evogait.cm530.gait_program import write_cm530_project
+    from evogait.transfer.playback import make_plan, speed_shortfall
 
     if steps is not None or first_page != 1:
         raise InputError("--steps and --first-page apply to mtn only")
@@ -257,7 +257,7 @@ def _set_balance(balance, fmt: str):  # noqa: ANN001, ANN202 - BalanceType's val
 
 def _balance_step_warning(balance, step_ms: float | None) -> None:  # noqa: ANN001
     """The law steps once per row: another --step-ms is another control period."""
-    from evogait.hardware.plan import DEFAULT_STEP_MS
+    from evogait.transfer.playback import DEFAULT_STEP_MS
 
     if balance is not None and balance.enabled and step_ms not in (None, DEFAULT_STEP_MS):
         warn(
@@ -290,9 +290,9 @@ def _export_set(
     force: bool,
 ) -> None:
     """``export --set SPEC``: a steering set as an mtn-set file or a cm530-c project."""
-    from evogait.hardware.calibration import load_calibration
-    from evogait.hardware.errors import check_output
     from evogait.steer import load_set
+    from evogait.transfer.calibration import load_calibration
+    from evogait.transfer.errors import check_output
 
     if gait_spec is not None:
         raise InputError("give GAIT or a steering set (--set SPEC), not both")
@@ -315,7 +315,7 @@ def _export_set(
     check_output(out, force=force, folder=fmt == "cm530-c", inputs=inputs)
     calibration = load_calibration(calibration_path, gaits.spec)
     if fmt == "cm530-c":
-        from evogait.hardware.cm530_set import write_cm530_set_project
+        from evogait.cm530.steer_program import write_cm530_set_project
 
         _balance_step_warning(balance, step_ms)
         folder, summary = write_cm530_set_project(
@@ -324,7 +324,7 @@ def _export_set(
         )  # fmt: skip
         click.echo(f"wrote {folder}: {summary}")
         return
-    from evogait.hardware.mtn_set import write_motion_set
+    from evogait.motionfile.dropin import write_motion_set
 
     path, result = write_motion_set(base_path, gaits, calibration, out, force=force, inputs=inputs)
     for line in result.warnings:
@@ -366,9 +366,9 @@ def import_motion(
 ) -> None:
     """Turn pages of a RoboPlus Motion file into a gait file."""
     from evogait.gait import save_gait
-    from evogait.hardware.calibration import load_calibration
-    from evogait.hardware.errors import HardwareError, check_output
-    from evogait.hardware.mtn import motion_to_gait, parse_page_range, read_motion
+    from evogait.motionfile.read import motion_to_gait, parse_page_range, read_motion
+    from evogait.transfer.calibration import load_calibration
+    from evogait.transfer.errors import HardwareError, check_output
 
     inputs = [p for p in (motion_path, calibration_path) if p]
     check_output(out, force=force, inputs=inputs)  # before any work
@@ -418,8 +418,8 @@ def play(
     step_ms: float | None,
 ) -> None:
     """Play GAIT on the robot over a USB2Dynamixel/U2D2 (Protocol 1.0)."""
-    from evogait.hardware.bus import Bus, play_gait
-    from evogait.hardware.stop import StopOnSignal
+    from evogait.live.bus import Bus, play_gait
+    from evogait.live.stop import StopOnSignal
 
     plan = _gait_plan(gait_spec, cycles, calibration_path, speed, step_ms, clamp)
 
@@ -460,14 +460,14 @@ def pose(
     robot: RobotChoice,
 ) -> None:
     """Read and print every servo's present position (address 36); torque is left as it is."""
-    from evogait.hardware.bus import Bus, read_pose
-    from evogait.hardware.calibration import (
+    from evogait.live.bus import Bus, read_pose
+    from evogait.transfer.calibration import (
         calibration_from_reference_pose,
         load_calibration,
         reference_pose_warnings,
     )
-    from evogait.hardware.calibration import save_calibration as save
-    from evogait.hardware.errors import ServoError, check_output
+    from evogait.transfer.calibration import save_calibration as save
+    from evogait.transfer.errors import ServoError, check_output
 
     spec = ROBOTS[robot.name]  # a robot file: its base robot's servos
     calibration = load_calibration(calibration_path, spec, "--robot")
@@ -514,7 +514,7 @@ def pose(
 
 def _sample_ids(sample: str, plan, spec) -> tuple[int, ...]:  # noqa: ANN001
     """--sample: 'moving' (the servos the gait moves) or a comma-separated ID list."""
-    from evogait.hardware.recorder import moving_ids
+    from evogait.live.recorder import moving_ids
 
     if sample.strip().lower() == "moving":
         return moving_ids(plan)
@@ -609,20 +609,20 @@ def record(
     Between goal rows, the sampled servos are read round-robin with one READ of
     addresses 36..42 each (position, speed, load, voltage), only when a read fits
     before the next row is due: the gait keeps play's schedule. The recording
-    (evogait.hardware.recording) is written atomically at the end, and also, with
+    (evogait.recording) is written atomically at the end, and also, with
     what was recorded so far, after Ctrl-C (exit 130) or an error (exit 2), once torque
     is off. Full-sample rates measured on an emulated 1 Mbps bus (pseudo-terminal,
     24 ms rows): 18 servos 190-230/s, 12 servos 260-490/s, 1 servo 2,900-4,600/s; on a
     real USB2Dynamixel/U2D2 expect 1-2 ms per read at best (latency timer 1 ms, return
     delay 500 us), i.e. some 40-80 full samples/s for 12 servos.
     """
-    from evogait.hardware.bus import Bus
-    from evogait.hardware.calibration import load_calibration
-    from evogait.hardware.errors import HardwareError, check_output
-    from evogait.hardware.recorder import Recorder, step_test_plan
-    from evogait.hardware.recorder import record as record_plan
-    from evogait.hardware.recording import save_recording
-    from evogait.hardware.stop import StopOnSignal
+    from evogait.live.bus import Bus
+    from evogait.live.recorder import Recorder, step_test_plan
+    from evogait.live.recorder import record as record_plan
+    from evogait.live.stop import StopOnSignal
+    from evogait.recording import save_recording
+    from evogait.transfer.calibration import load_calibration
+    from evogait.transfer.errors import HardwareError, check_output
 
     inputs = [p for p in (gait_spec, calibration_path) if p]
     check_output(out, force=force, inputs=inputs)  # before any work

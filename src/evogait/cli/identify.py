@@ -60,12 +60,12 @@ def identify(
     search instead of CMA-ES. A replay simulates at most an hour.
     """
     from evogait.cli.progress import identify_progress
-    from evogait.hardware.recording import RecordingError, load_recording
     from evogait.identify.fit import identify as run_identify
     from evogait.identify.replay import segments
     from evogait.identify.robotfile import robot_file_of
     from evogait.identify.space import parse_params
     from evogait.outputs import check_output
+    from evogait.recording import RecordingError, load_recording
     from evogait.robot.file import (
         MAX_ROBOT_FILE_BYTES,
         MAX_TEXT_CHARS,

@@ -1,10 +1,10 @@
 """Export a gait as a C program for the Robotis CM-530 (STM32F103) plus Makefile.
 
-The program lives as real files in the package-data folder ``cm530_project/``. It uses
+The program lives as real files in the package-data folder ``gait_project/``. It uses
 the Robotis Embedded C Dynamixel API (fact sheet section 6) behind ``dxl_api.h``:
 dxl_initialize, dxl_ping, dxl_read_word, dxl_write_byte, and the txpacket setters +
 dxl_txrx_packet for a SYNC WRITE of goal position and moving speed per step. The gait is
-a table of robot ticks from ``evogait.hardware.plan`` (the same plan live playback
+a table of robot ticks from ``evogait.transfer.playback`` (the same plan live playback
 sends), in ``gait_table.h``.
 
 A file named ``NAME.in`` in the folder is a ``string.Template`` (``${field}``, the one
@@ -50,8 +50,8 @@ import numpy as np
 
 from evogait.balance.config import BalanceConfig
 from evogait.balance.law import BALANCE_IDS, CHANNELS, GROUPS, REST_MAX, REST_MIN, SIGNS
-from evogait.hardware.errors import HardwareError, write_tree_atomic
-from evogait.hardware.plan import (
+from evogait.transfer.errors import HardwareError, write_tree_atomic
+from evogait.transfer.playback import (
     DEFAULT_STEP_MS,
     RAMP_SETTLE_MS,
     TICKS_PER_S_PER_SPEED_UNIT_X1000,
@@ -82,7 +82,7 @@ apart; the count is ``sim.gyro.CALIBRATION_READINGS``)."""
 
 def source_folder() -> Traversable:
     """The package-data folder with the program's sources and templates."""
-    return resources.files("evogait.hardware") / "cm530_project"
+    return resources.files("evogait.cm530") / "gait_project"
 
 
 def _c_string(text: str) -> str:

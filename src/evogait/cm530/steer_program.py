@@ -8,17 +8,17 @@ in flash (``steer_table.h``) with each piece's first row and row count; one movi
 speed for every row (the speed cap or ``speed``, and the ramps of the pieces plan for
 that speed).
 
-The program (``cm530_steer/steer_main.c.in``) reads the RC-100's buttons through the
+The program (``steer_project/steer_main.c.in``) reads the RC-100's buttons through the
 Robotis Zigbee API (``zgb_initialize``, ``zgb_rx_check``, ``zgb_rx_data``; fact sheet
 section 11: U=1, D=2, L=4, R=8) and plays ``BUTTON_ROLES``: a gait's entry and fade in,
 its loop while its buttons are held, its fade out and exit when they change; no button
 ends the walk in the ready pose. Bus, limits, speed cap, START and torque off are those
 of the gait program (``cm530.py``), whose board files it shares (``SHARED_FILES``).
-The steering files live in their own package-data folder ``cm530_steer/`` so the gait
+The steering files live in their own package-data folder ``steer_project/`` so the gait
 project's folder keeps exactly the gait program's files.
 
 With the gyro balance on, the gait program's ``BALANCE_FILES`` come along (the one C
-law, ``cm530_project/balance.c``): the offsets are added while a gait's fade in, loop
+law, ``gait_project/balance.c``): the offsets are added while a gait's fade in, loop
 and fade out play, each fade in starting the law afresh; the entry and exit ramps and
 the ready pose have none. The balance lines of ``steer_main.c.in`` and the Makefile
 (``cm530.BALANCE_LINE``) are exported only then: with balance off the program is byte for
@@ -38,8 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from evogait.balance.config import BalanceConfig
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.cm530 import (
+from evogait.cm530.gait_program import (
     BALANCE_FILES,
     _c_string,
     _list,
@@ -50,8 +49,12 @@ from evogait.hardware.cm530 import (
     render,
     source_folder,
 )
-from evogait.hardware.errors import HardwareError, LimitError, write_tree_atomic
-from evogait.hardware.plan import (
+from evogait.steer.gaitset import ROLES, GaitSet
+from evogait.steer.pieces import PIECES, sample, set_pieces, to_ticks
+from evogait.steer.timeline import ready_pose, speed_cap_rad_s
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.errors import HardwareError, LimitError, write_tree_atomic
+from evogait.transfer.playback import (
     DEFAULT_STEP_MS,
     RAMP_SETTLE_MS,
     TICKS_PER_S_PER_SPEED_UNIT_X1000,
@@ -59,9 +62,6 @@ from evogait.hardware.plan import (
     check_speed,
     keyframe_speed_shortfall,
 )
-from evogait.steer.gaitset import ROLES, GaitSet
-from evogait.steer.pieces import PIECES, sample, set_pieces, to_ticks
-from evogait.steer.timeline import ready_pose, speed_cap_rad_s
 
 RC100_U, RC100_D, RC100_L, RC100_R = 1, 2, 4, 8
 """RC-100 button values (fact sheet section 11); held buttons send their sum."""
@@ -87,9 +87,9 @@ STEER_FILES = (
     "Makefile",
     "README.md",
 )
-"""The steering program's own files, in ``cm530_steer/``."""
+"""The steering program's own files, in ``steer_project/``."""
 SHARED_FILES = ("dxl_api.h", "board.h", "board_cm530.c", "startup_cm530.c", "cm530.ld")
-"""Files of the gait project (``cm530_project/``) the steering program uses as they are."""
+"""Files of the gait project (``gait_project/``) the steering program uses as they are."""
 PROJECT_FILES = STEER_FILES + SHARED_FILES
 MAX_ROWS = 8192
 """Most rows of the whole table (38 bytes each with 18 servos: about 300 KB of flash)."""
@@ -99,7 +99,7 @@ MAX_STEP_MS = 0xFFFF
 
 def steer_folder() -> Traversable:
     """The package-data folder with the steering program's sources and templates."""
-    return resources.files("evogait.hardware") / "cm530_steer"
+    return resources.files("evogait.cm530") / "steer_project"
 
 
 @dataclass(frozen=True, eq=False)

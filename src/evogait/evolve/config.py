@@ -46,7 +46,6 @@ from evogait.evolve.operators import CROSSOVERS, MUTATIONS, SELECTIONS
 from evogait.fitness import MAX_WEIGHT, FitnessConfig  # noqa: F401 (re-exported)
 from evogait.gait.base import MAX_PERIOD_S, MIN_PERIOD_S, short_repr
 from evogait.gait.original import PHASE_UNITS_PER_CYCLE
-from evogait.hardware.calibration import DEFAULT_SPEED_CAP
 from evogait.robot import DEFAULT_ROBOT
 from evogait.robot.file import RobotModel
 from evogait.robot.params import MAX_MASS_KG, MIN_MASS_KG, MassKg  # noqa: F401 (re-exported)
@@ -62,6 +61,7 @@ from evogait.sim.config import (  # noqa: F401 (re-exported)
     NumCycles,
     SimulationConfig,
 )
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP
 from evogait.units import TICKS_MAX
 from evogait.userfile import load_document
 

@@ -25,8 +25,8 @@ from evogait import units
 from evogait.evaluate import EvalSpec
 from evogait.evolve.timebase import TimeBase, servo_speed_rad_s
 from evogait.gait import Gait, GaitFileError, MatrixGait, load_gait, original_gait
-from evogait.hardware.plan import DEFAULT_STEP_MS
 from evogait.robot import get_robot
+from evogait.transfer.playback import DEFAULT_STEP_MS
 
 if TYPE_CHECKING:
     from evogait.evolve.config import RunConfig

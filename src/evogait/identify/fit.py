@@ -35,9 +35,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from evogait.errors import InputError, SetupError
-from evogait.hardware.recording import Recording
 from evogait.identify.replay import Segment, replay_error, segments
 from evogait.identify.space import Space
+from evogait.recording import Recording
 from evogait.robot.params import RobotParams
 from evogait.sim.rollout import Simulator
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from evogait import units
-from evogait.hardware.recording import Recording, RecordingError
+from evogait.recording import Recording, RecordingError
 from evogait.robot import get_robot, pose
 from evogait.robot.params import RobotParams
 from evogait.sim.config import MAX_SIMULATED_S

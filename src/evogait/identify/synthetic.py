@@ -15,8 +15,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from evogait import units
-from evogait.hardware.recording import Recording
 from evogait.identify.replay import segments, simulate_segment
+from evogait.recording import Recording
 from evogait.robot import get_robot, pose
 from evogait.robot.params import RobotParams
 from evogait.sim.rollout import Simulator

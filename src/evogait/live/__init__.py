@@ -1,27 +1,11 @@
-"""Transfer to the physical Bioloid: calibration, CM-530 program, RoboPlus Motion, live bus.
+"""The live robot over a USB2Dynamixel/U2D2 bus (``dynamixel-sdk``, Protocol 1.0).
 
-- ``calibration``: simulated joint angles <-> robot ticks (sign/offset per ID), limits,
-  speed cap, calibration file.
-- ``plan``: a gait sampled into robot ticks per step (shared by the two paths below).
-- ``cm530``: C program + Makefile + README for the CM-530 (Robotis Embedded C API).
-- ``mtn``: RoboPlus Motion (.mtn) export and import.
-- ``bus``: live playback and pose reading over a USB2Dynamixel/U2D2 (``dynamixel-sdk``).
+- ``bus``: the ``Bus``: port, packets, bounded timeouts, register reads and writes.
+- ``steering``: ``evogait drive``: steering a gait set live from the keyboard.
 - ``recorder``: ``evogait record``: playback plus reads between goal rows; the step test.
-- ``recording``: the recording file format.
 - ``stop``: Ctrl-C and SIGTERM as a stop request for playback.
+
+May import: ``evogait.transfer`` (calibration, playback table, errors), ``recording``,
+``steer``, ``robot``, ``gait``, ``units``, ``errors``. Never ``motionfile``, ``cm530`` or
+``cli``; nothing outside ``cli`` imports this package.
 """
-
-from __future__ import annotations
-
-from evogait.hardware.calibration import Calibration, load_calibration, save_calibration
-from evogait.hardware.errors import HardwareError
-from evogait.hardware.plan import GaitPlan, make_plan
-
-__all__ = [
-    "Calibration",
-    "GaitPlan",
-    "HardwareError",
-    "load_calibration",
-    "make_plan",
-    "save_calibration",
-]

@@ -48,8 +48,10 @@ from typing import Any
 
 import numpy as np
 
-from evogait.hardware.calibration import Calibration, describe_servo
-from evogait.hardware.errors import (
+from evogait.robot import default_robot
+from evogait.robot.spec import RobotSpec
+from evogait.transfer.calibration import Calibration, describe_servo
+from evogait.transfer.errors import (
     BusSettingsError,
     ConnectionLostError,
     HardwareError,
@@ -57,15 +59,13 @@ from evogait.hardware.errors import (
     PortError,
     ServoError,
 )
-from evogait.hardware.plan import (
+from evogait.transfer.playback import (
     GaitPlan,
     check_commands,
     check_plan,
     ramp_duration_ms,
     ramp_speeds,
 )
-from evogait.robot import default_robot
-from evogait.robot.spec import RobotSpec
 
 ADDR_CW_LIMIT = 6
 ADDR_TORQUE_ENABLE = 24

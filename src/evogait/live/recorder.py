@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from evogait.hardware.bus import (
+from evogait.live.bus import (
     ADDR_CW_SLOPE,
     ADDR_PRESENT_POSITION,
     COMPLIANCE_SLOPES,
@@ -45,10 +45,10 @@ from evogait.hardware.bus import (
     describe_error_bits,
     play_gait,
 )
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.errors import HardwareError, LimitError, ServoError
-from evogait.hardware.plan import GaitPlan, check_plan
-from evogait.hardware.recording import Recording
+from evogait.recording import Recording
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.errors import HardwareError, LimitError, ServoError
+from evogait.transfer.playback import GaitPlan, check_plan
 
 SAMPLE_BYTES = 7
 """One READ of addresses 36..42: position, speed, load (2 bytes each), voltage (1 byte)."""

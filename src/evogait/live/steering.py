@@ -18,7 +18,7 @@ terminal tells no releases):
     Left / a  L turn-left     space             release (stop walking)
     Right / d R turn-right    q, Ctrl-D         quit (end the walk, torque off)
 
-``drive_robot`` keeps every rule of ``play`` (``hardware.bus``): every row of every
+``drive_robot`` keeps every rule of ``play`` (``live.play``): every row of every
 role's pieces passes ``pieces.to_ticks`` (the safety gate) and ``check_plan`` before the
 first packet; preflight, slow ramp to the ready pose; each sync write checked again, at
 the speed (default: the calibration's cap); every servo read back at least once in every
@@ -45,19 +45,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from evogait.errors import EvogaitError, InputError
-from evogait.hardware.bus import (
+from evogait.live.bus import (
     Bus,
     HealthMonitor,
     _torque_off_note,
     preflight,
     ramp_to_start,
 )
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.errors import HardwareError, LimitError, PlaybackInterruptedError, ServoError
-from evogait.hardware.plan import GaitPlan, check_plan, check_speed, keyframe_speed_shortfall
 from evogait.steer.gaitset import ROLES, GaitSet
 from evogait.steer.pieces import PIECES, sample, set_pieces, to_ticks
 from evogait.steer.timeline import ready_pose, speed_cap_rad_s
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.errors import HardwareError, LimitError, PlaybackInterruptedError, ServoError
+from evogait.transfer.playback import GaitPlan, check_plan, check_speed, keyframe_speed_shortfall
 
 BUTTONS = ("up", "down", "left", "right")
 """The RC-100's U, D, L, R, in the order of their bit values 1, 2, 4, 8."""

@@ -56,7 +56,7 @@ page's first keyframe takes that page's P / 28); end pairs keyframes at h - P / 
 faster than the pieces themselves (the ramps plan for 0.9 x the cap), and every move,
 the first of each page from each page linking to it (and from page 31 into the start
 pages) included, is checked against the calibration's speed cap
-(``hardware.plan.keyframe_speed_shortfall``): a lag is one warning line.
+(``transfer.playback.keyframe_speed_shortfall``): a lag is one warning line.
 """
 
 from __future__ import annotations
@@ -70,9 +70,7 @@ from pathlib import Path
 import numpy as np
 
 from evogait.atomic import atomic_write_bytes
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.errors import HardwareError, LimitError, MotionFileError, check_output
-from evogait.hardware.mtn import (
+from evogait.motionfile.read import (
     DEFAULT_COMPLIANCE,
     DEFAULT_INERTIAL_FORCE,
     LINE_END,
@@ -84,10 +82,12 @@ from evogait.hardware.mtn import (
     motion_from_bytes,
     read_motion_bytes,
 )
-from evogait.hardware.plan import keyframe_speed_shortfall
 from evogait.steer.gaitset import READY_PAGE, ROLES, STOCK_BLOCKS, GaitSet
 from evogait.steer.pieces import gait_pieces, to_ticks
 from evogait.steer.timeline import Loop, ready_pose, speed_cap_rad_s
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.errors import HardwareError, LimitError, MotionFileError, check_output
+from evogait.transfer.playback import keyframe_speed_shortfall
 from evogait.userfile import shown
 
 PARTS = ("S_L", "S_R", "M_L", "M_R", "E_L", "E_R")

@@ -53,16 +53,16 @@ from pathlib import Path
 import numpy as np
 
 from evogait.gait import Gait, MatrixGait
-from evogait.hardware.calibration import Calibration
-from evogait.hardware.errors import MotionFileError, write_text_atomic
-from evogait.hardware.plan import (
+from evogait.robot import default_robot
+from evogait.robot.spec import RobotSpec
+from evogait.transfer.calibration import Calibration
+from evogait.transfer.errors import MotionFileError, write_text_atomic
+from evogait.transfer.playback import (
     MAX_PERIOD_S,
     check_commands,
     check_period,
     keyframe_speed_shortfall,
 )
-from evogait.robot import default_robot
-from evogait.robot.spec import RobotSpec
 from evogait.units import rad_to_ticks
 from evogait.userfile import read_bytes, shown
 

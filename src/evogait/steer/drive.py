@@ -40,7 +40,6 @@ from typing import Any
 import numpy as np
 
 from evogait.errors import InputError
-from evogait.hardware.calibration import DEFAULT_SPEED_CAP
 from evogait.robot.params import RobotParams
 from evogait.robust import RandomiseConfig, draws, quantiles, wilson_interval
 from evogait.robust import apply as apply_draw
@@ -65,6 +64,7 @@ from evogait.steer.effects import (
 )
 from evogait.steer.gaitset import ROLES, GaitSet
 from evogait.steer.timeline import Timeline, mean_pose, ready_pose
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP
 
 STOP_FRACTION = 0.5
 """Default stop radius as a fraction of the tolerance (the rest pose is a prediction)."""

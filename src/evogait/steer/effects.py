@@ -14,11 +14,11 @@ import math
 import numpy as np
 
 from evogait.errors import InputError
-from evogait.hardware.calibration import DEFAULT_SPEED_CAP
 from evogait.robot.params import RobotParams
 from evogait.steer.controller import Delta, RoleEffect
 from evogait.steer.gaitset import ROLES, GaitSet
 from evogait.steer.timeline import Timeline, mean_pose, ready_pose, speed_cap_rad_s
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP
 
 LEAD_S = 0.5
 """The ready pose held at the start of the timeline (at least two chunks)."""

@@ -80,7 +80,7 @@ def sample(piece: Ramp | Loop, step_s: float) -> tuple[np.ndarray, np.ndarray]:
 def to_ticks(targets_rad: np.ndarray, calibration, times_s: np.ndarray | None = None) -> np.ndarray:
     """(n, num_servos) int robot ticks of the targets, through the calibration and the
     safety gate (LimitError naming servo and time when a target is not sendable)."""
-    from evogait.hardware.plan import check_commands
+    from evogait.transfer.playback import check_commands
 
     with np.errstate(all="ignore"):
         raw = np.floor(calibration.to_ticks(np.asarray(targets_rad, float)) + 0.5)

@@ -27,7 +27,6 @@ from pathlib import Path
 
 from evogait.errors import InputError
 from evogait.gait import BUILTIN_GAITS, Gait, GaitFileError, load_gait
-from evogait.hardware.calibration import DEFAULT_SPEED_CAP
 from evogait.steer.gaitset import ROLES, GaitSet, load_set
 from evogait.steer.timeline import (
     FADE_CYCLES,
@@ -36,6 +35,7 @@ from evogait.steer.timeline import (
     ready_pose,
     speed_cap_rad_s,
 )
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP
 from evogait.userfile import load_toml
 
 MAX_STEPS = 1000

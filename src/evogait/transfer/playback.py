@@ -21,15 +21,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from evogait.gait import Gait
-from evogait.hardware.calibration import (
+from evogait.robot import default_robot
+from evogait.robot.spec import RobotSpec
+from evogait.transfer.calibration import (
     SPEED_MAX,
     TICKS_PER_S_PER_SPEED_UNIT,
     Calibration,
     describe_servo,
 )
-from evogait.hardware.errors import HardwareError, LimitError
-from evogait.robot import default_robot
-from evogait.robot.spec import RobotSpec
+from evogait.transfer.errors import HardwareError, LimitError
 from evogait.units import TICKS_MAX
 
 DEFAULT_STEP_MS = 24  # three 8 ms ticks of the Robotis motion engine
