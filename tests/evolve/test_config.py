@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from evogait.evolve import config as C
-from evogait.evolve.config import QUICK, ConfigError, load_config, parse_config, parse_options
+from evogait.evolve.config import QUICK, ConfigError, load_config, parse_config
+from evogait.evolve.simulate_options import parse_options
 
 EXPERIMENTS = sorted((Path(__file__).parents[2] / "experiments").glob("*.toml"))
 

@@ -142,7 +142,7 @@ OPTION_KEYS = {
 
 def options(**flags):
     """The flags validated by the same bounds as a run config (evolve.config)."""
-    from evogait.evolve.config import parse_options
+    from evogait.evolve.simulate_options import parse_options
 
     data = {OPTION_KEYS[k]: v for k, v in flags.items() if v is not None}
     labels = {OPTION_KEYS[k]: "--" + k.replace("_", "-") for k in flags}

@@ -2,7 +2,7 @@
 
 ``BioloidWalkEnv`` checks every argument before it builds anything: mass and moving
 speed by the bounds of ``evogait simulate --mass/--moving-speed``
-(``evolve.config.SimulateOptions``), numbers by the CLI's ``Number`` parser,
+(``evolve.simulate_options.SimulateOptions``), numbers by the CLI's ``Number`` parser,
 angles as finite arrays of the robot's shape and the ``[fitness]`` table as a config
 file's. Every message is one line that starts with ``SOURCE`` and names the argument.
 """
@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from evogait.errors import InputError
-from evogait.evolve.config import SimulateOptions, validate_section
+from evogait.evolve.config_validation import validate_section
+from evogait.evolve.simulate_options import SimulateOptions
 from evogait.fitness import FitnessConfig
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
 from evogait.robot.params import SERVO_MODELS, RobotParams

@@ -15,7 +15,7 @@ return is the walk's fitness. ``episode_trajectory`` gives the episode as a
 
 Its inputs are checked as the command line checks them (``InputError``, one line): mass and
 moving speed by the bounds of ``evogait simulate --mass/--moving-speed``
-(``evolve.config.SimulateOptions``), numbers by the CLI's ``Number`` parser, the
+(``evolve.simulate_options.SimulateOptions``), numbers by the CLI's ``Number`` parser, the
 ``[fitness]`` table as a config file's. A non-finite action raises ``InputError``; a
 ``step`` after the episode ended (or before the first ``reset``) raises ``ResetNeeded``.
 """

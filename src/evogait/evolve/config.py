@@ -1,22 +1,24 @@
 """Run configuration of an evolution: validated, frozen, written to ``config.json``.
 
-A config has top-level ``name`` and ``seed`` and the sections ``[search]`` (this
-module's ``SearchConfig``, with ``[search.init]``), ``[simulation]``
+A config has top-level ``name`` and ``seed`` and the sections ``[search]``
+(``search_config.SearchConfig``, with ``[search.init]`` and the other subtables;
+``[search.repertoire]`` in ``repertoire_config``), ``[simulation]``
 (``sim.config.SimulationConfig``), ``[fitness]`` (``fitness.FitnessConfig``),
 ``[evaluation]`` (``evaluate.config.EvaluationConfig``, never changes a result),
 ``[robust]`` (``robust.aggregate.RobustConfig``: fitness over K random physics variants;
 off when absent), ``[randomise]`` (``robust.config.RandomiseConfig``: the variants'
-ranges), ``[balance]`` (``RunBalanceConfig``: the gyro balance law every rollout plays,
-``balance.config.BalanceConfig``, plus ``evolve`` and ``gain_max``: its gains as genes;
-off when absent), ``[logging]`` (``LoggingConfig``: TensorBoard events beside
-``metrics.jsonl``; never changes a result) and ``[[stages]]``. Config files (TOML or
-JSON) and command-line flags are validated by one path, ``parse_config``
+ranges), ``[balance]`` (``balance_config.RunBalanceConfig``: the gyro balance law every
+rollout plays, ``balance.config.BalanceConfig``, plus ``evolve`` and ``gain_max``: its
+gains as genes; off when absent), ``[logging]`` (``logging_config.LoggingConfig``:
+TensorBoard events beside ``metrics.jsonl``; never changes a result) and ``[[stages]]``
+(``stages_config.StageConfig``); their shared bounds are in ``config_bounds``. Config
+files (TOML or JSON) and command-line flags are validated by one path, ``parse_config``
 (``with_overrides`` for flags); unknown keys, wrong types and impossible values are
-rejected with one line naming the key (or the flag). The flat layout of evogait <= 0.2
-(every field at the top level) is still read: ``migrate_config`` moves each field into
-its section. The thesis' defaults (chapter 4): population 100, 1000 generations, the
-best 10 kept, tournaments of 10, constrained uniform crossover, constrained mutation at
-a 5 % per-gene rate.
+rejected with one line naming the key (or the flag; ``config_validation``). The flat
+layout of evogait <= 0.2 (every field at the top level) is still read:
+``migrate_config`` moves each field into its section. The thesis' defaults (chapter 4):
+population 100, 1000 generations, the best 10 kept, tournaments of 10, constrained
+uniform crossover, constrained mutation at a 5 % per-gene rate.
 
 Example:
   >>> cfg = parse_config({"search": {"population_size": 24}, "simulation": {"num_cycles": 2}})
@@ -28,24 +30,38 @@ Example:
 
 from __future__ import annotations
 
-import math
-import re
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any, Literal, TypeVar
+from typing import Any
 
-from pydantic import AfterValidator, BaseModel, Field, ValidationError, model_validator
+from pydantic import BaseModel, Field, model_validator
 
-from evogait.balance.config import BalanceConfig
-from evogait.balance.law import GAIN_NAMES, MAX_GAIN
-from evogait.errors import InputError
+from evogait.balance.law import GAIN_NAMES
 from evogait.evaluate.config import MAX_WORKERS, EvaluationConfig  # noqa: F401 (re-exported)
-from evogait.evolve import REPRESENTATIONS, STRATEGIES
-from evogait.evolve.objectives import OBJECTIVES, ROBUST_ONLY
-from evogait.evolve.operators import CROSSOVERS, MUTATIONS, SELECTIONS
+from evogait.evolve.balance_config import RunBalanceConfig
+from evogait.evolve.config_bounds import (  # noqa: F401 (re-exported: the bounds a file is checked by)
+    MAX_CONFIG_BYTES,
+    MAX_GENERATIONS,
+    MAX_NUM_TIMESTAMPS,
+    MAX_PATH_CHARS,
+    MAX_POPULATION_SIZE,
+    MAX_SEED,
+    MAX_STAGES,
+    RunName,
+)
+from evogait.evolve.config_validation import ConfigError, validate_section  # noqa: F401
+from evogait.evolve.logging_config import LoggingConfig
+from evogait.evolve.objectives import ROBUST_ONLY
+from evogait.evolve.repertoire_config import RepertoireConfig
+from evogait.evolve.search_config import (
+    CMAESConfig,
+    NSGA2Config,
+    OscillatorConfig,
+    PeriodConfig,
+    SearchConfig,
+)
+from evogait.evolve.stages_config import StageConfig
 from evogait.fitness import MAX_WEIGHT, FitnessConfig  # noqa: F401 (re-exported)
-from evogait.gait.base import MAX_PERIOD_S, MIN_PERIOD_S, short_repr
-from evogait.gait.original import PHASE_UNITS_PER_CYCLE
 from evogait.robot import DEFAULT_ROBOT
 from evogait.robot.file import RobotModel
 from evogait.robot.params import MAX_MASS_KG, MIN_MASS_KG, MassKg  # noqa: F401 (re-exported)
@@ -61,360 +77,7 @@ from evogait.sim.config import (  # noqa: F401 (re-exported)
     NumCycles,
     SimulationConfig,
 )
-from evogait.transfer.calibration import DEFAULT_SPEED_CAP
-from evogait.units import TICKS_MAX
 from evogait.userfile import load_document
-
-# Domain bounds, declared once: config files and command-line flags go through them
-# (those of a simulation and of evaluation live with their sections).
-MAX_POPULATION_SIZE = 10_000
-"""100x the thesis' 100; one generation is then hours of CPU and a 1.4 GB genome array."""
-MAX_GENERATIONS = 100_000
-"""Per stage: 100x the thesis' 1000."""
-MAX_STAGES = 100
-"""Weight-curriculum steps: the thesis' longest has 4."""
-MAX_NUM_TIMESTAMPS = 1000
-"""Genome columns: 25x the thesis' 40, one per 12 ms of the original's 11.8 s cycle."""
-MAX_SEED = 2**63 - 1
-"""TOML integers are signed 64-bit; numpy's SeedSequence takes any of them."""
-MAX_NAME_CHARS = 64
-"""A run name is one path component of runs/<name>-<time>."""
-NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._+-]*$"
-"""Letters, digits and ._+-, starting with a letter or digit: never '..', '/' or NUL."""
-MAX_PATH_CHARS = 4096
-"""Linux PATH_MAX."""
-MAX_CONFIG_BYTES = 1024 * 1024
-"""Largest config file read; the longest experiment file is ~2 KB."""
-
-Ticks = Annotated[float, Field(ge=0, le=TICKS_MAX)]
-"""A distance in AX-12 ticks, at most the whole servo range."""
-
-
-def _path_text(value: str) -> str:
-    if "\x00" in value:
-        raise ValueError("a file name cannot contain NUL")
-    return value
-
-
-def _run_name(value: str) -> str:
-    if not re.fullmatch(NAME_PATTERN, value):
-        raise ValueError(
-            "a run name is one folder name: letters, digits and . _ + -, "
-            "starting with a letter or digit"
-        )
-    return value
-
-
-def _seconds_per_phase(value: float) -> float:
-    period_s = PHASE_UNITS_PER_CYCLE * value  # as original_gait() computes it
-    if not MIN_PERIOD_S <= period_s <= MAX_PERIOD_S:
-        raise ValueError(
-            f"gives a period of {period_s:.6g} s; gaits take {MIN_PERIOD_S}..{MAX_PERIOD_S:g} s "
-            f"per cycle ({PHASE_UNITS_PER_CYCLE:g} phase units)"
-        )
-    return value
-
-
-PathText = Annotated[
-    str, Field(min_length=1, max_length=MAX_PATH_CHARS), AfterValidator(_path_text)
-]
-"""A file or folder name: no NUL, at most PATH_MAX characters."""
-RunName = Annotated[str, Field(min_length=1, max_length=MAX_NAME_CHARS), AfterValidator(_run_name)]
-
-
-_M = TypeVar("_M", bound=BaseModel)
-
-
-class InitConfig(Section):
-    """``[search.init]``: where generation 0 comes from (thesis 4.1)."""
-
-    source: Literal["gait", "population", "random"] = "gait"
-    """'gait': mutated copies of a gait; 'population': an earlier run's final population;
-    'random': uniform random matrices within the servo range."""
-    gait: PathText = "original"
-    """Built-in gait name or gait file, for source 'gait' (and the time base of 'random')."""
-    population: PathText | None = None
-    """Run directory whose final population seeds this run, for source 'population'."""
-    seconds_per_phase: Annotated[float, AfterValidator(_seconds_per_phase)] = 0.86
-    """Time base of the built-in original gait in s per phase unit; 13.7 units make a
-    cycle, whose period must lie within the period bounds of every gait."""
-    mutation_rate: float = Field(0.2, ge=0, le=1)
-    """Per-gene mutation rate used to make the initial copies."""
-
-
-class CMAESConfig(Section):
-    """``[search.cmaes]``: CMA-ES (strategy 'cmaes', pycma); ignored by the thesis GA."""
-
-    sigma0: float = Field(0.003, gt=0, le=1)
-    """Initial step size as a fraction of the tick range (0.003: about 3 ticks per gene;
-    at 0.05, 51 ticks, every sampled gait of the tiny test run fell)."""
-
-
-class PeriodConfig(Section):
-    """``[search.period]``: the time base as a gene (seconds per cycle, ``evolve.timebase``)."""
-
-    evolve: bool = False
-    """Search the period with the gait's shape; False: the start gait's period (the thesis)."""
-    min_s: float = Field(0.4, ge=MIN_PERIOD_S, le=MAX_PERIOD_S)
-    """Shortest period the gene can ask for, in s (a gait is never played faster than its
-    joints can follow at the servos' top speed, whatever this says)."""
-    max_s: float = Field(12.0, ge=MIN_PERIOD_S, le=MAX_PERIOD_S)
-    """Longest period, in s (the original gait: 11.8 s)."""
-    speed_cap: int = Field(DEFAULT_SPEED_CAP, ge=1, le=TICKS_MAX)
-    """Fastest joint speed a gait may ask for, in AX-12 moving-speed units (0.111 rpm
-    each): 300 (3.5 rad/s) is the speed cap `play` and `export` send at most by default
-    (hardware/calibration.py), so an evolved gait plays on the robot as it was simulated,
-    without lagging behind its table. The servo's own top speed (5.7 rad/s at 11.1 V)
-    bounds it too. Raise it with the calibration's ``speed_cap``."""
-
-    @model_validator(mode="after")
-    def _check(self) -> PeriodConfig:
-        if not self.min_s < self.max_s:
-            raise ValueError(f"min_s ({self.min_s:g}) must be below max_s ({self.max_s:g})")
-        return self
-
-
-class OscillatorConfig(Section):
-    """``[search.oscillator]``: the oscillator genome (representation 'oscillator')."""
-
-    harmonics: int = Field(2, ge=1, le=4)
-    """Harmonics K per joint: offset plus K (amplitude, phase) pairs."""
-    symmetric: bool = True
-    """Left leg = the right leg mirrored half a cycle later (halves the genome); False:
-    every joint its own Fourier series."""
-    max_offset_ticks: Ticks = 200.0
-    """Largest offset of a joint from the ready pose, ticks (200: 59 degrees)."""
-    max_amplitude_ticks: Ticks = 120.0
-    """Largest amplitude of one harmonic, ticks (120: 35 degrees)."""
-    drive: tuple[int, ...] = Field((), max_length=32, strict=False)
-    """Servo IDs driven besides the start gait's (from where it holds them), e.g. the hip
-    yaw servos [7, 8] a turn needs; the start gait encodes with them standing still."""
-
-
-DESCRIPTORS = ("forward_speed", "turn_rate", "lateral_speed")
-"""Behaviour descriptors a repertoire can map, each a metric of the rollout (metrics.py:
-body-frame forward speed in m/s, turn rate in deg/s, leftward speed in m/s)."""
-MAX_CELLS = 100_000
-"""Most cells of a repertoire's grid (the archive holds one genome per cell)."""
-
-Range = tuple[float, float]
-
-
-class RepertoireConfig(Section):
-    """``[search.repertoire]``: quality-diversity search (strategy 'repertoire', pyribs):
-    a grid over behaviour descriptors, each cell the best gait found for that behaviour."""
-
-    algorithm: Literal["cma_mae", "map_elites"] = "cma_mae"
-    """'cma_mae': CMA-MAE (pyribs' EvolutionStrategyEmitter with an improvement ranker over
-    an archive with a learning rate); 'map_elites': MAP-Elites (Gaussian variation of
-    archive elites)."""
-    descriptors: tuple[Literal[DESCRIPTORS], ...] = Field(  # type: ignore[valid-type]
-        ("forward_speed", "turn_rate"), min_length=1, max_length=3, strict=False
-    )
-    """The grid's axes, in order: 'forward_speed', 'turn_rate', 'lateral_speed'."""
-    cells: tuple[int, ...] = Field((16, 12), min_length=1, max_length=3, strict=False)
-    """Cells per axis, one number per descriptor (each 1..1000)."""
-    forward_speed: Range = Field((-0.15, 0.25), strict=False)
-    """Range of the forward-speed axis in m/s (negative: backward)."""
-    turn_rate: Range = Field((-60.0, 60.0), strict=False)
-    """Range of the turn-rate axis in deg/s (positive: left)."""
-    lateral_speed: Range = Field((-0.1, 0.1), strict=False)
-    """Range of the lateral-speed axis in m/s (positive: left)."""
-    num_emitters: int = Field(4, ge=1, le=64)
-    """Emitters; they share population_size genomes a generation (the first ones one more
-    where it does not divide)."""
-    sigma0: float = Field(0.05, gt=0, le=1)
-    """Initial step size as a fraction of the gene range."""
-    learning_rate: float = Field(0.01, gt=0, le=1)
-    """CMA-MAE's archive learning rate alpha (1: CMA-ME; ignored by MAP-Elites)."""
-    min_survival: float = Field(1.0, gt=0, le=1)
-    """Fraction of the K variants (nominal: the one rollout) a gait must stay up on to
-    enter a cell; a gait below it fails the cell."""
-    power_scale_w: float = Field(5.0, gt=0, le=1000)
-    """Objective inside a cell: survival / (1 + mean servo power / power_scale_w)."""
-    seeds: tuple[PathText, ...] = Field((), max_length=64, strict=False)
-    """Gaits (files or built-in names) the emitters start from besides the start gait."""
-
-    @model_validator(mode="after")
-    def _check(self) -> RepertoireConfig:
-        twice = sorted({d for d in self.descriptors if self.descriptors.count(d) > 1})
-        if twice:
-            raise ValueError(f"descriptors: {', '.join(twice)} given more than once")
-        if len(self.cells) != len(self.descriptors):
-            raise ValueError(
-                f"cells: {len(self.cells)} numbers for {len(self.descriptors)} descriptors"
-            )
-        if any(not 1 <= c <= 1000 for c in self.cells):
-            raise ValueError("cells: each axis has 1..1000 cells")
-        total = 1
-        for c in self.cells:
-            total *= c
-        if total > MAX_CELLS:
-            raise ValueError(f"cells: {total} cells in all, at most {MAX_CELLS}")
-        for name in DESCRIPTORS:
-            lo, hi = getattr(self, name)
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-                raise ValueError(f"{name}: a range [low, high] with low < high, got {lo}, {hi}")
-            if max(abs(lo), abs(hi)) > (1000.0 if name == "turn_rate" else 10.0):
-                raise ValueError(f"{name}: [{lo:g}, {hi:g}] is beyond any walk")
-        return self
-
-    def ranges(self) -> list[Range]:
-        """The (low, high) of each descriptor, in order."""
-        return [getattr(self, d) for d in self.descriptors]
-
-
-class NSGA2Config(Section):
-    """``[search.nsga2]``: NSGA-II (strategy 'nsga2'); ignored by the other strategies."""
-
-    # Not strict: a list (JSON, TOML) is the normal form of the tuple.
-    objectives: tuple[Literal[tuple(OBJECTIVES)], ...] = Field(  # type: ignore[valid-type]
-        ("dx", "heading", "energy"), min_length=2, max_length=len(OBJECTIVES), strict=False
-    )
-    """Objectives traded off (keys of evolve.objectives.OBJECTIVES, each with a fixed
-    direction): e.g. 'dx', 'speed', 'straightness', 'heading', 'energy', 'abs', 'fall',
-    'survival' (robust runs only), 'fitness'."""
-    falls: Literal["constraint", "objective"] = "constraint"
-    """'constraint': a gait that fell ranks behind all that did not (by fall share, then
-    fall time); 'objective': falls count only through objectives such as 'fall'."""
-    variation: Literal["thesis", "sbx"] = "thesis"
-    """'thesis': the [search] crossover and mutation (thesis 4.4-4.5); 'sbx': pymoo's
-    simulated binary crossover and polynomial mutation at [search] mutation_rate."""
-    sbx_eta: float = Field(15.0, gt=0, le=100)
-    """Distribution index of SBX (variation 'sbx'): larger, children nearer their parents."""
-    pm_eta: float = Field(20.0, gt=0, le=100)
-    """Distribution index of polynomial mutation (variation 'sbx')."""
-
-    @model_validator(mode="after")
-    def _check(self) -> NSGA2Config:
-        twice = sorted({o for o in self.objectives if self.objectives.count(o) > 1})
-        if twice:
-            raise ValueError(f"objectives: {', '.join(twice)} given more than once")
-        return self
-
-
-class SearchConfig(Section):
-    """``[search]``: the strategy, its genome representation and the GA's operators."""
-
-    strategy: Literal[tuple(STRATEGIES)] = "thesis_ga"  # type: ignore[valid-type]
-    """Search strategy (a key of evolve.STRATEGIES): 'thesis_ga', the thesis' GA;
-    'cmaes', CMA-ES (pycma) from the start gait, its population population_size;
-    'nsga2', NSGA-II over the objectives of [search.nsga2]; 'repertoire', quality
-    diversity over the behaviour grid of [search.repertoire]."""
-    representation: Literal[tuple(REPRESENTATIONS)] = "matrix"  # type: ignore[valid-type]
-    """Genome representation (a key of evolve.REPRESENTATIONS): 'matrix', motors x
-    timestamps in AX-12 ticks (thesis eq. 3.3); 'oscillator', per joint an offset and
-    harmonics about the ready pose, left/right mirrored (``[search.oscillator]``);
-    'gains', the four gyro balance gains alone for the fixed start gait (``[balance]``
-    played on, its gains the start; ``evolve.balance_genes``)."""
-    population_size: int = Field(100, ge=2, le=MAX_POPULATION_SIZE)
-    """Individuals per generation (thesis: 100)."""
-    num_elites: int = Field(10, ge=0)
-    """Best individuals copied unchanged into the next generation (thesis: 10)."""
-    selection: Literal[SELECTIONS] = "tournament"  # type: ignore[valid-type]
-    """'tournament': fittest of a random group, twice per child (final thesis version);
-    'group_winners': the winners of num_groups groups breed at random (iteration 1)."""
-    tournament_size: int = Field(10, ge=1)
-    """Group size of a tournament, or number of groups for 'group_winners' (thesis: 10)."""
-    crossover: Literal[tuple(CROSSOVERS)] = "constrained"  # type: ignore[valid-type]
-    """Uniform crossover per gene; 'constrained' keeps second-parent genes within the
-    main parent's range of motion (fig. 4.4)."""
-    crossover_min_range: Ticks = 2.0
-    """Smallest half-width of that range in ticks (so plateaus can still change)."""
-    mutation: Literal[tuple(MUTATIONS)] = "constrained"  # type: ignore[valid-type]
-    """Gaussian single-gene, group (neighbours k/3) or constrained mutation (thesis 4.5)."""
-    mutation_rate: float = Field(0.05, ge=0, le=1)
-    """Per-gene mutation probability (thesis: 5-10 %)."""
-    mutation_sigma: Ticks = 10.0
-    """Step scale of single/group mutation in ticks."""
-    mutation_min_step: Ticks = 2.0
-    """Smallest average change used by constrained mutation, ticks."""
-    closure_strength: float = Field(0.0, ge=0, le=1)
-    """Cycle-closure guidance: fraction of the first/last-timestamp gap closed per child."""
-    num_timestamps: int = Field(40, ge=3, le=MAX_NUM_TIMESTAMPS)
-    """Columns of the genome matrix (motors x timestamps)."""
-    keep_start: bool = True
-    """Evaluate each stage's start gait once and keep it as the stage's best until a
-    candidate beats it (False, the thesis: the start gait itself is never evaluated)."""
-    init: InitConfig = InitConfig()
-    cmaes: CMAESConfig = CMAESConfig()
-    period: PeriodConfig = PeriodConfig()
-    oscillator: OscillatorConfig = OscillatorConfig()
-    nsga2: NSGA2Config = NSGA2Config()
-    repertoire: RepertoireConfig = RepertoireConfig()
-
-    @model_validator(mode="after")
-    def _check(self) -> SearchConfig:
-        rep = self.repertoire
-        least = 2 if rep.algorithm == "cma_mae" else 1  # CMA-ES updates from >= 2 samples
-        if self.strategy == "repertoire" and self.population_size < least * rep.num_emitters:
-            raise ValueError(
-                f"population_size ({self.population_size}) gives the "
-                f"repertoire.num_emitters ({rep.num_emitters}) fewer than {least} genome(s) "
-                "each a generation"
-            )
-        ga = self.strategy == "thesis_ga"  # the GA's operators decide nothing for CMA-ES
-        if ga and self.num_elites >= self.population_size:
-            raise ValueError(
-                f"num_elites ({self.num_elites}) must be smaller than population_size "
-                f"({self.population_size})"
-            )
-        if ga and self.tournament_size > self.population_size:
-            raise ValueError(
-                f"tournament_size ({self.tournament_size}) is larger than population_size "
-                f"({self.population_size})"
-            )
-        if self.init.source == "population" and not self.init.population:
-            raise ValueError("init.population must name a run directory for source 'population'")
-        return self
-
-
-class RunBalanceConfig(BalanceConfig):
-    """``[balance]`` of a run: the law every rollout plays (nominal and robust variants,
-    on the CPU backends; warp refuses it), and whether its gains evolve.
-
-    With ``evolve`` the four gains (``balance.law.GAIN_NAMES``) are genes appended to the
-    representation's genome (``evolve.balance_genes``), each in 0..``gain_max`` ticks per
-    count, starting from this section's gains; the best gait files carry the evolved
-    gains as ``meta.balance``. ``search.representation = "gains"`` tunes the four gains
-    alone for the fixed start gait (with strategy 'cmaes'), in the same range; such a run
-    plays balance whatever ``enabled`` says (its genomes are gains).
-    """
-
-    evolve: bool = False
-    """Append the four gains to the genome (needs ``enabled``)."""
-    gain_max: float = Field(0.5, gt=0, le=MAX_GAIN)
-    """Largest evolved or tuned gain in ticks per count: each gain gene maps linearly
-    from 0..1023 onto 0..gain_max (0.5: the hand-picked set that falls on most variants)."""
-
-    def law(self, enabled: bool | None = None) -> BalanceConfig:
-        """The law's settings alone (what a gait file's ``meta.balance`` holds);
-        ``enabled`` given: with it instead of this section's."""
-        data = {k: getattr(self, k) for k in BalanceConfig.model_fields}
-        if enabled is not None:
-            data["enabled"] = enabled
-        return BalanceConfig.model_validate(data)
-
-
-class LoggingConfig(Section):
-    """``[logging]``: where a run's rows go besides ``metrics.jsonl`` (never a result).
-
-    ``metrics.jsonl`` is always written and stays the reference; these are extra views.
-    """
-
-    tensorboard: bool = False
-    """Also write each generation's row and each stage best's figure as TensorBoard
-    events into RUN/tensorboard/ (tensorboardX; ``tensorboard --logdir`` shows them)."""
-
-
-class StageConfig(Section):
-    """``[[stages]]``: one step of the weight curriculum; each starts from the previous
-    stage's final population."""
-
-    mass_kg: MassKg
-    """Total robot mass for this stage, in kg."""
-    generations: int = Field(ge=1, le=MAX_GENERATIONS)
-    """Generations in this stage (generation 0 is the evaluated initial population)."""
 
 
 class RunConfig(Section):
@@ -525,48 +188,6 @@ gains not evolved: ``evolve`` and ``gain_max`` came later, added to a ``[balance
 written without them)."""
 OFF_LOGGING = LoggingConfig()
 """``[logging]`` of runs written before it: ``metrics.jsonl`` only, as those runs logged."""
-
-
-class ConfigError(InputError, ValueError):
-    """A config that cannot be used; the message is one line naming the key."""
-
-
-def _loc(parts: tuple[Any, ...]) -> str:
-    """('stages', 0, 'mass_kg') -> 'stages[0].mass_kg'."""
-    text = ""
-    for part in parts:
-        text += f"[{part}]" if isinstance(part, int) else f".{part}" if text else str(part)
-    return text
-
-
-def _label(loc: str, labels: Mapping[str, str]) -> str:
-    """``loc`` with its longest labelled prefix replaced ('search.init.gait' -> 'init.gait').
-
-    A label's list indices are written [*] and stand for any index.
-    """
-    for key in sorted(labels, key=len, reverse=True):
-        pattern = re.escape(key).replace(re.escape("[*]"), r"\[\d+\]")
-        m = re.match(pattern + r"(?=$|[.\[])", loc)
-        if m:
-            return labels[key] + loc[m.end() :]
-    return loc
-
-
-def _whole_section(err: Any) -> bool:
-    """An error of a section's own check (e.g. num_elites vs population_size): the input
-    is the whole section, not worth repeating."""
-    return err["type"] == "value_error" and isinstance(err.get("input"), Mapping)
-
-
-def _one_line(exc: ValidationError, source: str, labels: Mapping[str, str] | None = None) -> str:
-    err = exc.errors(include_url=False)[0]
-    loc = _label(_loc(err["loc"]), labels or {})
-    msg = err["msg"].removeprefix("Value error, ")
-    if err["type"] == "extra_forbidden":
-        msg = "unknown key"
-    elif err["loc"] and err["type"] != "missing" and not _whole_section(err):
-        msg += f", got {short_repr(err.get('input'))}"
-    return f"{source}: {loc}: {msg}".replace("\n", " ") if loc else f"{source}: {msg}"
 
 
 def is_flat(data: Any) -> bool:
@@ -799,26 +420,6 @@ def with_overrides(
     return parse_config(data, source, labels)
 
 
-def validate_section(
-    model: type[_M], data: Any, source: str, labels: Mapping[str, str] | None = None
-) -> _M:
-    """``model`` validated from ``data``, else one ConfigError line naming ``source``.
-
-    Args:
-      model: the pydantic section (``RunConfig``, ``FitnessConfig``, ``SimulateOptions``).
-      data: the table, as a config file or the command line gives it.
-      source: what to name in the message (a file, "command line", an environment).
-      labels: dotted field name -> what the user called it (a flag), if not the field.
-
-    Returns:
-      The validated section.
-    """
-    try:
-        return model.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(_one_line(exc, source, labels)) from None
-
-
 def load_config(path: str | Path) -> RunConfig:
     """Read a TOML (or, for a .json name, JSON) config file of at most MAX_CONFIG_BYTES.
 
@@ -828,24 +429,6 @@ def load_config(path: str | Path) -> RunConfig:
     p = Path(path)
     data = load_document(p, "config", MAX_CONFIG_BYTES, ConfigError)  # the one bounded reader
     return parse_config(data, str(p))
-
-
-class SimulateOptions(Section):
-    """Command-line robot options of ``evogait model`` and ``simulate``, bounded like a run."""
-
-    mass_kg: MassKg | None = None
-    """Total robot mass in kg; None: a preset."""
-    num_cycles: NumCycles = 5
-    """Gait cycles to play."""
-    moving_speed: MovingSpeed = 0
-    """AX-12 moving-speed register of every servo."""
-    duration_s: DurationS | None = None
-    """Fixed simulated time in s (``simulate --duration``); None: the cycles."""
-
-
-def parse_options(data: Any, labels: Mapping[str, str] | None = None) -> SimulateOptions:
-    """Validate command-line options of model/simulate; ConfigError naming the flag."""
-    return validate_section(SimulateOptions, data, "command line", labels)
 
 
 # The README's main job: a short evolution on the light model that finishes in minutes
