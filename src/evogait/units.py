@@ -7,7 +7,9 @@ AX-12A covers 1024 ticks over 300 degrees, so one tick is 300/1023 degrees (fact
 section 5); tick 512 is the centre. Where the reference pose sits in ticks is the
 robot's: ``RobotSpec.zero_ticks`` (Type A: 512 everywhere but the hip-yaw servos 7/8,
 mounted rotated by 45 degrees, at 358 / 666). Every conversion takes the robot as
-``robot=``; None means the default robot (``evogait.robot.DEFAULT_ROBOT``).
+``robot=``; None means the default robot (``evogait.robot.DEFAULT_ROBOT``). The
+arithmetic and the AX-12A's scale are ``evogait.ax12``'s, which the robot package itself
+converts with (this module looks the default robot up in its registry).
 """
 
 from __future__ import annotations
@@ -16,29 +18,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from evogait import ax12
+from evogait.ax12 import DEG_PER_TICK, RAD_PER_TICK, RANGE_DEG, TICK_CENTRE, TICKS_MAX
+from evogait.robot.registry import default_robot
+
 if TYPE_CHECKING:
     from evogait.robot.spec import RobotSpec
 
-TICKS_MAX = 1023
-TICK_CENTRE = 512
-RANGE_DEG = 300.0
-DEG_PER_TICK = RANGE_DEG / TICKS_MAX  # 0.29326 deg per tick
-RAD_PER_TICK = np.deg2rad(DEG_PER_TICK)  # 0.0051185 rad per tick
-
 
 def _spec(robot: RobotSpec | None) -> RobotSpec:
-    if robot is not None:
-        return robot
-    from evogait.robot import default_robot  # the robot package imports this module
-
-    return default_robot()
-
-
-def _zero(ids: np.ndarray | None, robot: RobotSpec | None) -> np.ndarray:
-    spec = _spec(robot)
-    if ids is None:
-        return spec.zero_ticks_array
-    return spec.zero_ticks_array[spec.index(ids).reshape(np.shape(ids))]
+    return default_robot() if robot is None else robot
 
 
 def ticks_to_rad(
@@ -54,14 +43,14 @@ def ticks_to_rad(
     Returns:
       Joint angles in radians, same shape.
     """
-    return (np.asarray(ticks, dtype=float) - _zero(ids, robot)) * RAD_PER_TICK
+    return ax12.ticks_to_rad(ticks, ids, _spec(robot))
 
 
 def rad_to_ticks(
     rad: np.ndarray, ids: np.ndarray | None = None, *, robot: RobotSpec | None = None
 ) -> np.ndarray:
     """Convert joint angles in radians to (fractional) AX-12 ticks; inverse of ticks_to_rad."""
-    return np.asarray(rad, dtype=float) / RAD_PER_TICK + _zero(ids, robot)
+    return ax12.rad_to_ticks(rad, ids, _spec(robot))
 
 
 def ticks_to_deg(
@@ -119,14 +108,29 @@ def tick_limits(
     ids: np.ndarray | None = None, *, robot: RobotSpec | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Commandable tick interval (lo, hi) of each servo (Type A: 0..1023 everywhere)."""
-    spec = _spec(robot)
-    limits = spec.tick_limits_array if ids is None else spec.tick_limits_array[spec.index(ids)]
-    return limits[:, 0].copy(), limits[:, 1].copy()
+    return ax12.tick_limits(ids, _spec(robot))
 
 
 def servo_range_rad(
     ids: np.ndarray | None = None, *, robot: RobotSpec | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Joint-angle interval (lo, hi) in radians reachable by the servos' tick limits."""
-    lo, hi = tick_limits(ids, robot=robot)
-    return ticks_to_rad(lo, ids, robot=robot), ticks_to_rad(hi, ids, robot=robot)
+    return ax12.servo_range_rad(ids, _spec(robot))
+
+
+__all__ = [
+    "DEG_PER_TICK",
+    "RAD_PER_TICK",
+    "RANGE_DEG",
+    "TICKS_MAX",
+    "TICK_CENTRE",
+    "UNITS",
+    "deg_to_ticks",
+    "from_rad",
+    "rad_to_ticks",
+    "servo_range_rad",
+    "tick_limits",
+    "ticks_to_deg",
+    "ticks_to_rad",
+    "to_rad",
+]

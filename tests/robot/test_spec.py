@@ -12,7 +12,8 @@ from evogait.robot import DEFAULT_ROBOT, ROBOTS, get_robot, pose, robot_of_model
 from evogait.robot.actuators import ACTUATORS_PER_SERVO, ctrl_of
 from evogait.robot.bioloid_a import constants as C
 from evogait.robot.params import RobotParams, preset
-from evogait.robot.spec import RobotSpec, UnknownRobotError
+from evogait.robot.registry import UnknownRobotError
+from evogait.robot.spec import RobotSpec
 from evogait.robot.summary import format_summary, model_summary
 
 

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from evogait.gait.base import Gait, short_repr
+from evogait.checks import short_repr
+from evogait.gait.base import Gait
 from evogait.gait.file import (
     GaitFileError,
     gait_from_dict,
@@ -30,14 +31,9 @@ from evogait.gait.fourier import FourierGait
 from evogait.gait.matrix import MatrixGait
 from evogait.gait.original import ORIGINAL_SECONDS_PER_PHASE, original_gait
 from evogait.gait.polynomial import PolynomialGait
+from evogait.gait.representations import GAITS
 from evogait.gait.sinusoid import SinusoidGait
-
-GAITS: dict[str, type[Gait]] = {
-    "matrix": MatrixGait,
-    "polynomial": PolynomialGait,
-    "sinusoid": SinusoidGait,
-    "fourier": FourierGait,
-}
+from evogait.robot import default_robot
 
 ROBUST_GAIT_FILE = "data/robust.json"
 """The built-in ``robust`` gait, a gait file in this package; its ``meta.made_by`` says
@@ -72,8 +68,6 @@ def ready_gait() -> Gait:
     """Standing still in the Robotis walk-ready pose (MTN page 31), period 1 s: the start
     that is no gait, for searches from nothing (e.g. the oscillator genome at zero
     amplitude); arms and hip yaw held as in the original gait."""
-    from evogait.robot import default_robot
-
     spec = default_robot()
     ids = spec.gait_ids
     ready = np.array(spec.ready_pose_ticks, dtype=float)[spec.index(ids)]

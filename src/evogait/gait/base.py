@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
-import operator
 from abc import ABC, abstractmethod
 from collections import Counter
 from collections.abc import Mapping, Sequence, Sized
@@ -27,6 +25,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Self
 
 import numpy as np
 
+from evogait.checks import as_int, as_number, as_servo_id, short_repr
 from evogait.robot import DEFAULT_ROBOT, get_robot
 from evogait.robot.spec import RobotSpec
 from evogait.units import UNITS, ticks_to_rad, to_rad
@@ -111,7 +110,7 @@ class Gait(ABC):
                 f"motor_ids and hold name {num_named} servos; the robot has {spec.num_servos} "
                 f"(IDs {spec.id_text}, each at most once)"
             )
-        ids = tuple(_as_id(i, "motor_ids", spec) for i in self.motor_ids)
+        ids = tuple(as_servo_id(i, "motor_ids", spec) for i in self.motor_ids)
         if not ids:
             raise ValueError("motor_ids is empty; a gait must drive at least one motor")
         if len(set(ids)) != len(ids):
@@ -120,7 +119,7 @@ class Gait(ABC):
         if not isinstance(self.units, str) or self.units not in UNITS:
             units = short_repr(self.units)
             raise ValueError(f"unknown units {units}; expected one of {', '.join(UNITS)}")
-        period_s = _as_number(self.period_s, "period_s")
+        period_s = as_number(self.period_s, "period_s")
         if not period_s > 0:
             raise ValueError(f"period_s must be positive, got {period_s}")
         if not MIN_PERIOD_S <= period_s <= MAX_PERIOD_S:
@@ -130,12 +129,12 @@ class Gait(ABC):
             )
         hold: dict[int, float] = {}
         for key, value in dict(self.hold).items():
-            motor_id = _as_id(key, "hold", spec)
+            motor_id = as_servo_id(key, "hold", spec)
             if motor_id in ids:
                 raise ValueError(
                     f"hold ID {motor_id} is also in motor_ids; a motor is either driven or held"
                 )
-            hold[motor_id] = _as_number(value, f"hold[{motor_id}]")
+            hold[motor_id] = as_number(value, f"hold[{motor_id}]")
         object.__setattr__(self, "motor_ids", ids)
         object.__setattr__(self, "period_s", period_s)
         object.__setattr__(self, "hold", MappingProxyType(dict(sorted(hold.items()))))
@@ -172,8 +171,12 @@ class Gait(ABC):
     def _values(self, s: np.ndarray) -> np.ndarray:
         """values() for phases already wrapped into [0, 1); (num_motors, len(s))."""
 
+    @abstractmethod
     def to_matrix(self, num_timestamps: int) -> MatrixGait:
         """Sample the gait at phases j / num_timestamps, j = 0..num_timestamps-1.
+
+        ``matrix.sample`` does it for every representation (``FunctionGait`` and
+        ``MatrixGait``), so this module needs no matrix at run time.
 
         Args:
           num_timestamps: number of columns T (>= 1).
@@ -181,11 +184,6 @@ class Gait(ABC):
         Returns:
           MatrixGait with table (num_motors, T), same ids, units, period and hold.
         """
-        from evogait.gait.matrix import MatrixGait
-
-        num_timestamps = _as_count(num_timestamps, "num_timestamps", maximum=MAX_TIMESTAMPS)
-        table = self.values(np.arange(num_timestamps) / num_timestamps)
-        return MatrixGait(table=table, **self._common())
 
     @classmethod
     @abstractmethod
@@ -363,48 +361,6 @@ def _rebuild(cls: type[Gait], fields: dict[str, Any]) -> Gait:
 
 
 # ---------------------------------------------------------------- validation helpers
-def _as_number(value: Any, what: str) -> float:
-    """A finite real number (bool and str rejected) as float."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
-        raise ValueError(f"{what} must be a number, got {type(value).__name__}")
-    try:
-        number = float(value)
-    except OverflowError:  # an int of hundreds of digits
-        raise ValueError(f"{what} must be finite, got {short_repr(value)}") from None
-    if not math.isfinite(number):
-        raise ValueError(f"{what} must be finite, got {number}")
-    return number
-
-
-def _digits(value: int) -> int:
-    """Decimal digits of an int, without str() (which refuses more than 4300)."""
-    return max(1, math.ceil(abs(value).bit_length() * math.log10(2)))
-
-
-def short_repr(value: Any, limit: int = 40) -> str:
-    """repr() cut to ``limit`` characters; safe for ints of any size."""
-    if isinstance(value, int) and value.bit_length() > 3 * limit:
-        return f"<integer of {_digits(value)} digits>"
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def _as_int(value: Any, what: str) -> int:
-    """A true integer (not a bool or a float), or ValueError naming ``what``."""
-    if isinstance(value, bool):
-        raise ValueError(f"{what} must be an integer, got {value!r}")
-    try:
-        return operator.index(value)
-    except TypeError:
-        raise ValueError(f"{what} must be an integer, got {short_repr(value)}") from None
-
-
-def _as_id(value: Any, what: str, robot: RobotSpec) -> int:
-    """One of the robot's servo IDs (Type A: an int in 1..18)."""
-    motor_id = _as_int(value, f"{what}: servo ID")
-    if not robot.has_servo(motor_id):
-        raise ValueError(f"{what}: servo ID {short_repr(motor_id)} is outside {robot.id_text}")
-    return motor_id
 
 
 def _as_compliance(value: Any, robot: RobotSpec) -> Mapping[int, int] | None:
@@ -422,8 +378,8 @@ def _as_compliance(value: Any, robot: RobotSpec) -> Mapping[int, int] | None:
         )
     slopes: dict[int, int] = {}
     for key, slope in dict(value).items():
-        motor_id = _as_id(key, "compliance", robot)
-        slope = _as_int(slope, f"compliance[{motor_id}]")
+        motor_id = as_servo_id(key, "compliance", robot)
+        slope = as_int(slope, f"compliance[{motor_id}]")
         if slope not in COMPLIANCE_SLOPES:
             raise ValueError(
                 f"compliance[{motor_id}] is {short_repr(slope)}, not an AX-12 compliance "
@@ -433,20 +389,10 @@ def _as_compliance(value: Any, robot: RobotSpec) -> Mapping[int, int] | None:
     return MappingProxyType(dict(sorted(slopes.items()))) if slopes else None
 
 
-def _as_count(value: Any, what: str, minimum: int = 1, maximum: int | None = None) -> int:
-    """An integer in minimum..maximum (no upper bound for None)."""
-    count = _as_int(value, what)
-    if count < minimum:
-        raise ValueError(f"{what} must be >= {minimum}, got {short_repr(count)}")
-    if maximum is not None and count > maximum:
-        raise ValueError(f"{what} must be <= {maximum}, got {short_repr(count)}")
-    return count
-
-
 def _check_nested(value: Any, ndim: int, what: str) -> None:
     """Raise unless ``value`` is an ndim-deep nest of lists/tuples of real numbers."""
     if ndim == 0:
-        _as_number(value, what)
+        as_number(value, what)
         return
     if not isinstance(value, list | tuple):
         raise ValueError(f"{what} must be a list, got {type(value).__name__}")

@@ -35,9 +35,11 @@ from typing import Any
 import numpy as np
 
 from evogait.atomic import atomic_write_text
+from evogait.checks import short_repr
 from evogait.errors import InputError
-from evogait.gait.base import MAX_TIMESTAMPS, Gait, short_repr
+from evogait.gait.base import MAX_TIMESTAMPS, Gait
 from evogait.gait.matrix import MatrixGait
+from evogait.gait.representations import GAITS
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
 from evogait.robot.spec import RobotSpec
 from evogait.units import UNITS, from_rad, servo_range_rad, tick_limits
@@ -124,7 +126,6 @@ def gait_from_dict(document: Any, source: str = "gait document") -> Gait:
     Returns:
       The gait. Raises GaitFileError with one line naming the problem and ``source``.
     """
-    from evogait.gait import GAITS  # the registry imports this module
 
     def fail(problem: str) -> GaitFileError:
         return GaitFileError(f"{source}: {problem}")

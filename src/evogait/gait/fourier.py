@@ -13,12 +13,14 @@ from typing import Any, ClassVar, Self
 
 import numpy as np
 
-from evogait.gait.base import MAX_HARMONICS, Gait, _as_count, as_float_array, check_rows
+from evogait.checks import as_count
+from evogait.gait.base import MAX_HARMONICS, as_float_array, check_rows
+from evogait.gait.function import FunctionGait
 from evogait.gait.matrix import MatrixGait
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class FourierGait(Gait):
+class FourierGait(FunctionGait):
     """Per-motor Fourier series of K harmonics.
 
     Example:
@@ -73,7 +75,7 @@ class FourierGait(Gait):
         Returns:
           FourierGait with (num_motors, K) coefficients.
         """
-        num_harmonics = _as_count(num_harmonics, "num_harmonics", minimum=0, maximum=MAX_HARMONICS)
+        num_harmonics = as_count(num_harmonics, "num_harmonics", minimum=0, maximum=MAX_HARMONICS)
         num_timestamps = matrix.num_timestamps
         if num_timestamps < 2 * num_harmonics + 1:
             raise ValueError(

@@ -13,7 +13,8 @@ from typing import Any, ClassVar, Self
 
 import numpy as np
 
-from evogait.gait.base import MAX_TIMESTAMPS, Gait, _as_count, as_float_array, check_rows
+from evogait.checks import as_count
+from evogait.gait.base import MAX_TIMESTAMPS, Gait, as_float_array, check_rows
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -70,12 +71,12 @@ class MatrixGait(Gait):
         Returns:
           MatrixGait with table (num_motors, T).
         """
-        num_timestamps = _as_count(num_timestamps, "num_timestamps", maximum=MAX_TIMESTAMPS)
+        num_timestamps = as_count(num_timestamps, "num_timestamps", maximum=MAX_TIMESTAMPS)
         if num_timestamps == self.num_timestamps:
             return (
                 self if type(self) is MatrixGait else MatrixGait(table=self.table, **self._common())
             )
-        return super().to_matrix(num_timestamps)
+        return sample(self, num_timestamps)
 
     @classmethod
     def from_matrix(cls, matrix: MatrixGait) -> Self:
@@ -98,3 +99,18 @@ class MatrixGait(Gait):
     @classmethod
     def _fields_from_params(cls, params: Mapping[str, Any]) -> dict[str, Any]:
         return {"table": as_float_array(params["table"], 2, "params.table")}
+
+
+def sample(gait: Gait, num_timestamps: int) -> MatrixGait:
+    """Sample any gait at phases j / num_timestamps, j = 0..num_timestamps-1.
+
+    Args:
+      gait: the gait to sample.
+      num_timestamps: number of columns T (>= 1).
+
+    Returns:
+      MatrixGait with table (num_motors, T), same ids, units, period and hold.
+    """
+    num_timestamps = as_count(num_timestamps, "num_timestamps", maximum=MAX_TIMESTAMPS)
+    table = gait.values(np.arange(num_timestamps) / num_timestamps)
+    return MatrixGait(table=table, **gait._common())

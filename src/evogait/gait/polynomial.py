@@ -25,7 +25,9 @@ import numpy as np
 from numpy.polynomial import chebyshev
 from numpy.polynomial import polynomial as power
 
-from evogait.gait.base import Gait, _as_count, _as_number, as_float_array, check_rows
+from evogait.checks import as_count, as_number
+from evogait.gait.base import as_float_array, check_rows
+from evogait.gait.function import FunctionGait
 from evogait.gait.matrix import MatrixGait
 
 MAX_ORDER = 14
@@ -35,7 +37,7 @@ CONVERSION_RTOL = 1e-6
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class PolynomialGait(Gait):
+class PolynomialGait(FunctionGait):
     """Per-motor polynomials in the phase variable (thesis eq. 3.1).
 
     Example:
@@ -204,7 +206,7 @@ class PolynomialGait(Gait):
 def _as_domain(domain: Any) -> tuple[float, float]:
     if not isinstance(domain, list | tuple | np.ndarray) or len(domain) != 2:
         raise ValueError(f"domain must be a pair (x0, x1), got {domain!r}")
-    x0, x1 = (_as_number(v, "domain") for v in domain)
+    x0, x1 = (as_number(v, "domain") for v in domain)
     if not x1 > x0:
         raise ValueError(f"domain must have x1 > x0, got ({x0}, {x1})")
     return (x0, x1)
@@ -212,11 +214,11 @@ def _as_domain(domain: Any) -> tuple[float, float]:
 
 def _as_orders(orders: int | Sequence[int], num_motors: int) -> list[int]:
     if isinstance(orders, list | tuple | np.ndarray):
-        order_list = [_as_count(o, "orders", minimum=0) for o in orders]
+        order_list = [as_count(o, "orders", minimum=0) for o in orders]
         if len(order_list) != num_motors:
             raise ValueError(f"orders has {len(order_list)} entries for {num_motors} motors")
     else:
-        order_list = [_as_count(orders, "orders", minimum=0)] * num_motors
+        order_list = [as_count(orders, "orders", minimum=0)] * num_motors
     for order in order_list:
         if order > MAX_ORDER:
             raise ValueError(f"polynomial order {order} exceeds {MAX_ORDER}")

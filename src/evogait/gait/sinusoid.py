@@ -14,12 +14,13 @@ from typing import Any, ClassVar, Self
 
 import numpy as np
 
-from evogait.gait.base import MAX_HARMONICS, Gait, as_float_array, check_rows
+from evogait.gait.base import MAX_HARMONICS, as_float_array, check_rows
+from evogait.gait.function import FunctionGait
 from evogait.gait.matrix import MatrixGait
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class SinusoidGait(Gait):
+class SinusoidGait(FunctionGait):
     """Per-motor a sin(b 2 pi s + c) + d (thesis eq. 3.2).
 
     Example:

@@ -29,8 +29,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from evogait import units
-from evogait.units import RAD_PER_TICK
+from evogait import ax12
+from evogait.ax12 import RAD_PER_TICK
 
 if TYPE_CHECKING:
     from evogait.robot.params import RobotParams
@@ -67,7 +67,7 @@ def create_actuators(p: RobotParams) -> str:
     stall = sv.max_torque_nm
     main, steep, dead = [], [], []
     for sid, name in zip(spec.servo_ids, spec.joint_names, strict=True):
-        lo, hi = (float(x[0]) for x in units.servo_range_rad(np.array([sid]), robot=spec))
+        lo, hi = (float(x[0]) for x in ax12.servo_range_rad(np.array([sid]), spec))
         punch, d = sv.punch_nm_of(sid), sv.margin_rad_of(sid)
         k = punch / (PUNCH_RAMP_TICKS * RAD_PER_TICK)
         kp = sv.kp_of(sid)

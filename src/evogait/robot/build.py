@@ -13,6 +13,7 @@ import functools
 
 import mujoco
 
+from evogait.robot.meshes import dress, dressed_xml_model, enabled
 from evogait.robot.params import RobotParams
 
 
@@ -23,8 +24,6 @@ def build_xml(params: RobotParams | None = None, meshes: bool = False) -> str:
     xml = p.spec.build_xml_fn(p)
     if not meshes:
         return xml
-    from evogait.robot.meshes import dress
-
     return dress(mujoco.MjSpec.from_string(xml), p.spec).to_xml()
 
 
@@ -39,14 +38,10 @@ def build_model(params: RobotParams | None = None, meshes: bool = False) -> mujo
     p = params or RobotParams()
     if not meshes:
         return mujoco.MjModel.from_xml_string(build_xml(p))
-    from evogait.robot.meshes import dressed_xml_model
-
     return dressed_xml_model(build_xml(p), p.spec)
 
 
 def render_model(params: RobotParams | None = None) -> mujoco.MjModel:
     """The model the renderers draw: with the meshes unless ``EVOGAIT_MESHES=0``."""
-    from evogait.robot.meshes import enabled
-
     # The same cache entry as the physics' plain ``build_model(params)`` when off.
     return build_model(params, meshes=True) if enabled() else build_model(params)

@@ -49,8 +49,8 @@ from pydantic import (
     model_validator,
 )
 
+from evogait.checks import short_repr
 from evogait.errors import InputError
-from evogait.gait.base import short_repr
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
 from evogait.robot.params import SERVO_MODELS, RobotParams, ServoParams
 from evogait.section import Section

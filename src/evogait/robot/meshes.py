@@ -24,6 +24,8 @@ import os
 import mujoco
 import numpy as np
 
+from evogait.robot.registry import default_robot
+
 VISUAL_GROUP = 2
 """Geom group of the visual meshes (MuJoCo draws groups 0-2 by default)."""
 COLLISION_GROUP = 3
@@ -299,8 +301,6 @@ def dress(spec: mujoco.MjSpec, robot=None) -> mujoco.MjSpec:  # noqa: ANN001
     Returns:
       ``spec``.
     """
-    from evogait.robot import default_robot
-
     robot = robot or default_robot()
     floor = robot.floor_geom
     for g in spec.geoms:

@@ -16,8 +16,10 @@ from typing import TYPE_CHECKING, Annotated
 import numpy as np
 from pydantic import AfterValidator
 
+from evogait.ax12 import RAD_PER_TICK
+from evogait.checks import as_servo_id
 from evogait.robot.bioloid_a.params import PHYSICAL_MASS_KG, PRESETS_KG
-from evogait.units import RAD_PER_TICK
+from evogait.robot.registry import get_robot
 
 if TYPE_CHECKING:
     from evogait.robot.spec import RobotSpec
@@ -384,11 +386,9 @@ class RobotParams:
     def __post_init__(self) -> None:
         spec = self.spec  # an unknown robot name fails here, in one line
         if self.servo.joint_slopes or self.servo.per_servo:
-            from evogait.gait.base import _as_id  # the servo-ID check of a gait's compliance
-
             for name in ("joint_slopes", *JOINT_BOUNDS):
                 for servo_id, _ in getattr(self.servo, name):
-                    _as_id(servo_id, name, spec)
+                    as_servo_id(servo_id, name, spec)  # as a gait's compliance IDs
 
     @property
     def gravity(self) -> tuple[float, float, float]:
@@ -405,8 +405,6 @@ class RobotParams:
     @property
     def spec(self) -> RobotSpec:
         """The robot's spec (servo IDs, names, builder)."""
-        from evogait.robot import get_robot
-
         return get_robot(self.name)
 
     @property

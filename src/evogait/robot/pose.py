@@ -11,7 +11,7 @@ import functools
 import mujoco
 import numpy as np
 
-from evogait import units
+from evogait import ax12
 from evogait.robot import default_robot, robot_of_model
 from evogait.robot.spec import RobotSpec
 
@@ -40,7 +40,7 @@ def qvel_index(model: mujoco.MjModel, robot: RobotSpec | None = None) -> np.ndar
 def ready_pose_rad(robot: RobotSpec | None = None) -> np.ndarray:
     """The robot's ready pose (Type A: Robotis Walk Ready, MTN page 31) in rad, servo order."""
     spec = robot or default_robot()
-    return units.ticks_to_rad(np.array(spec.ready_pose_ticks, dtype=float), robot=spec)
+    return ax12.ticks_to_rad(np.array(spec.ready_pose_ticks, dtype=float), None, spec)
 
 
 def _sole_corners_z(model: mujoco.MjModel, data: mujoco.MjData, robot: RobotSpec) -> float:

@@ -3,31 +3,27 @@
 Everything evogait indexes "by servo" (gait targets, trajectories, actuators) follows
 the spec's ``servo_ids`` order. Units conversion, gaits, the simulator and the model
 summary read the robot from a spec instead of module globals, so a second robot is a
-second spec in the ``evogait.robot.ROBOTS`` registry, not a fork.
+second spec in the ``evogait.robot.ROBOTS`` registry, not a fork. A spec builds its
+model from a ``RobotParams`` (``build``, ``build_xml``); it is not in the registry itself.
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from evogait.errors import InputError
+from evogait.robot.build import build_model
+from evogait.robot.params import RobotParams
 
 if TYPE_CHECKING:
     import mujoco
 
-    from evogait.robot.params import RobotParams
-
 Axis = tuple[float, float, float]
-
-
-class UnknownRobotError(InputError, ValueError):
-    """A robot name that is not in the registry (one line naming the choices)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,8 +172,6 @@ class RobotSpec:
 
     def variant(self, **changes: object) -> RobotSpec:
         """A new spec with some fields replaced (a variant sharing the rest)."""
-        from dataclasses import replace
-
         return replace(self, **changes)
 
     # ------------------------------------------------------------------- model
@@ -187,15 +181,9 @@ class RobotSpec:
 
     def build(self, params: RobotParams | None = None) -> mujoco.MjModel:
         """Compiled model of this robot (cached per parameter set; read-only)."""
-        from evogait.robot.build import build_model
-
         return build_model(self._own(params))
 
     def _own(self, params: RobotParams | None) -> RobotParams:
-        from dataclasses import replace
-
-        from evogait.robot.params import RobotParams
-
         if params is None:
             return RobotParams(name=self.name)
         return params if params.name == self.name else replace(params, name=self.name)

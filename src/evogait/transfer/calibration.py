@@ -44,7 +44,8 @@ import numpy as np
 
 from evogait.gait.base import short_repr
 from evogait.robot import DEFAULT_ROBOT, get_robot
-from evogait.robot.spec import RobotSpec, UnknownRobotError
+from evogait.robot.registry import UnknownRobotError
+from evogait.robot.spec import RobotSpec
 from evogait.transfer.errors import CalibrationError, write_text_atomic
 from evogait.units import RAD_PER_TICK, TICKS_MAX
 from evogait.userfile import load_json, shown

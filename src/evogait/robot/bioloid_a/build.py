@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from evogait import units
+from evogait import ax12
 from evogait.robot.actuators import create_actuators
 from evogait.robot.bioloid_a.constants import GYRO_SENSOR, GYRO_SITE
 from evogait.robot.bioloid_a.params import (
@@ -88,7 +88,7 @@ def _joint(p: RobotParams, servo_id: int) -> str:
     spec, backlash_rad = p.spec, p.servo.backlash_rad
     (i,) = spec.index([servo_id])
     name = spec.joint_names[i]
-    lo, hi = units.servo_range_rad(np.array([servo_id]), robot=spec)
+    lo, hi = ax12.servo_range_rad(np.array([servo_id]), spec)
     axis = _v(*spec.joint_axes[i])
     out = f'<joint name="{name}" axis="{axis}" range="{lo[0]:.10g} {hi[0]:.10g}"/>'
     if backlash_rad > 0:
