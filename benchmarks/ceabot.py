@@ -58,7 +58,8 @@ from evogait.balance import BalanceConfig
 from evogait.balance.loop import run_balanced
 from evogait.errors import EvogaitError, InputError
 from evogait.metrics import speed_m_s
-from evogait.motionfile.read import motion_to_gait, read_motion
+from evogait.motionfile.read import read_motion
+from evogait.motionfile.to_gait import motion_to_gait
 from evogait.robot.params import RobotParams, check_mass_kg
 from evogait.score import score_batch
 from evogait.sim.rollout import Simulator

@@ -92,7 +92,8 @@ def load_any(spec: str):  # noqa: ANN201 - a Gait
     m = _MTN_PAGES.match(spec)
     if m is None:
         return load_gait(gait_spec(spec))
-    from evogait.motionfile.read import motion_to_gait, parse_page_range, read_motion
+    from evogait.motionfile.read import read_motion
+    from evogait.motionfile.to_gait import motion_to_gait, parse_page_range
     from evogait.transfer.calibration import load_calibration
 
     motion = read_motion(m["path"])

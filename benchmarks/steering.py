@@ -85,7 +85,8 @@ from evogait.errors import EvogaitError, InputError
 from evogait.evaluate.config import MAX_WORKERS
 from evogait.gait import Gait, load_gait
 from evogait.metrics import walked_time
-from evogait.motionfile.read import motion_to_gait, read_motion
+from evogait.motionfile.read import read_motion
+from evogait.motionfile.to_gait import motion_to_gait
 from evogait.robot.params import RobotParams, check_mass_kg
 from evogait.robust import RandomiseConfig, apply, draws, quantiles
 from evogait.robust.config import resolve_ranges

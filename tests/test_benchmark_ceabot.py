@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from evogait.motionfile.read import motion_keyframes, read_motion
+from evogait.motionfile.read import read_motion
+from evogait.motionfile.to_gait import motion_keyframes
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks/ceabot.py"

@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from evogait.motionfile.read import motion_keyframes, read_motion
+from evogait.motionfile.read import read_motion
+from evogait.motionfile.to_gait import motion_keyframes
 from evogait.robust import RandomiseConfig
 
 ROOT = Path(__file__).resolve().parents[1]

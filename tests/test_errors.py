@@ -18,6 +18,8 @@ def test_library_errors_derive_from_the_hierarchy_and_keep_their_bases():
     from evogait.evolve.config import ConfigError
     from evogait.evolve.rundir import RunDirError
     from evogait.gait import GaitFileError
+    from evogait.live import errors as live_errors
+    from evogait.motionfile.errors import MotionFileError
     from evogait.transfer import errors as hw
     from evogait.viz.gl import RenderError
     from evogait.viz.rundata import RunReadError
@@ -26,16 +28,18 @@ def test_library_errors_derive_from_the_hierarchy_and_keep_their_bases():
         assert issubclass(cls, InputError) and issubclass(cls, ValueError)
     for cls in (RenderError, RayUnavailableError):
         assert issubclass(cls, SetupError) and issubclass(cls, RuntimeError)
-    for cls in (hw.CalibrationError, hw.LimitError, hw.MotionFileError):
+    for cls in (hw.CalibrationError, hw.LimitError, MotionFileError):
         assert issubclass(cls, hw.HardwareError) and issubclass(cls, InputError)
     # Output paths follow one rule for every writer (evogait.outputs), hardware or not.
-    assert hw.OutputExistsError is outputs.OutputExistsError
     assert issubclass(outputs.OutputExistsError, outputs.OutputError)
     assert issubclass(outputs.OutputError, InputError) and issubclass(
         outputs.OutputError, ValueError
     )
-    assert issubclass(hw.PlaybackInterruptedError, Interrupted)
-    assert hw.PlaybackInterruptedError.exit_code == 130 and hw.PortError.exit_code == 2
+    assert issubclass(live_errors.PlaybackInterruptedError, Interrupted)
+    assert (
+        live_errors.PlaybackInterruptedError.exit_code == 130
+        and live_errors.PortError.exit_code == 2
+    )
     assert EvogaitError("one line").message == "one line"
 
 

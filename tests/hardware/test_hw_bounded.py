@@ -21,7 +21,6 @@ from hw_helpers import LATENCY, PRESENT
 from evogait.cli import main
 from evogait.errors import InputError
 from evogait.live.bus import (
-    ADDR_TORQUE_ENABLE,
     BAUD_RATES,
     EXCHANGE_SLACK_MS,
     LATENCY_RANGE_MS,
@@ -30,7 +29,8 @@ from evogait.live.bus import (
     Bus,
     packet_timeout_ms,
 )
-from evogait.transfer.errors import BusSettingsError, ConnectionLostError, ServoError
+from evogait.live.errors import BusSettingsError, ConnectionLostError, ServoError
+from evogait.live.registers import ADDR_TORQUE_ENABLE
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
 BAD_LATENCY = ["nan", "inf", "-inf", "0", "256"]

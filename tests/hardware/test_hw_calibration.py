@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from evogait.gait import MatrixGait
+from evogait.outputs import OutputExistsError
 from evogait.robot.bioloid_a.constants import ZERO_TICKS
 from evogait.transfer.calibration import (
     Calibration,
@@ -16,7 +17,7 @@ from evogait.transfer.calibration import (
     load_calibration,
     save_calibration,
 )
-from evogait.transfer.errors import CalibrationError, HardwareError, LimitError, OutputExistsError
+from evogait.transfer.errors import CalibrationError, HardwareError, LimitError
 from evogait.transfer.playback import (
     make_plan,
     ramp_duration_ms,

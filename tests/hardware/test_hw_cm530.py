@@ -13,8 +13,8 @@ from cm530_build import ARM_CC, HERE, HOST_CC, build_host, run_program, sync_wri
 
 from evogait.cli import cli
 from evogait.cm530.gait_program import PROJECT_FILES, write_cm530_project
+from evogait.outputs import OutputExistsError
 from evogait.transfer.calibration import Calibration
-from evogait.transfer.errors import OutputExistsError
 from evogait.transfer.playback import RAMP_SETTLE_MS, make_plan, ramp_duration_ms, ramp_speeds
 
 

@@ -28,12 +28,13 @@ from evogait.cm530.steer_program import (
     template_fields,
     write_cm530_set_project,
 )
+from evogait.outputs import OutputExistsError
 from evogait.robot.bioloid_a.constants import READY_POSE_TICKS
 from evogait.steer.gaitset import ROLES, builtin_set, load_set
 from evogait.steer.pieces import PIECES, sample, set_pieces, to_ticks
 from evogait.steer.timeline import mean_pose, ramp_duration, speed_cap_rad_s
 from evogait.transfer.calibration import Calibration
-from evogait.transfer.errors import HardwareError, LimitError, OutputExistsError
+from evogait.transfer.errors import HardwareError, LimitError
 from evogait.transfer.playback import RAMP_SETTLE_MS, ramp_duration_ms, ramp_speeds
 
 STEER = Path(str(steer_folder()))

@@ -20,7 +20,9 @@ from hw_helpers import CAP, LATENCY, PRESENT, check_every_command_was_safe, smal
 
 from evogait.cli import cli
 from evogait.errors import InputError
-from evogait.live.bus import HEALTH_INTERVAL_S, Bus
+from evogait.live.bus import Bus
+from evogait.live.errors import ConnectionLostError, PlaybackInterruptedError
+from evogait.live.health import HEALTH_INTERVAL_S
 from evogait.live.steering import (
     IDLE_CYCLE_S,
     KeyState,
@@ -35,12 +37,7 @@ from evogait.steer.gaitset import ROLES
 from evogait.steer.pieces import sample, set_pieces, to_ticks
 from evogait.steer.timeline import speed_cap_rad_s
 from evogait.transfer.calibration import Calibration
-from evogait.transfer.errors import (
-    ConnectionLostError,
-    HardwareError,
-    LimitError,
-    PlaybackInterruptedError,
-)
+from evogait.transfer.errors import HardwareError, LimitError
 from evogait.transfer.playback import ramp_speeds
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from evogait.cli import main
 from evogait.gait import load_gait_file
-from evogait.motionfile.read import motion_export
+from evogait.motionfile.write import motion_export
 from evogait.transfer.calibration import Calibration
 
 SEED = motion_export(small_gait(num_timestamps=10), Calibration()).text  # 2 pages

@@ -15,7 +15,8 @@ from ax12_emulator import AX12Bus
 from hw_helpers import LATENCY, PRESENT
 
 from evogait.cli import main
-from evogait.live.bus import ADDR_PRESENT_POSITION, ADDR_TORQUE_ENABLE, HEALTH_INTERVAL_S
+from evogait.live.health import HEALTH_INTERVAL_S
+from evogait.live.registers import ADDR_PRESENT_POSITION, ADDR_TORQUE_ENABLE
 from evogait.robot import default_robot
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")

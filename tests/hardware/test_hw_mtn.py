@@ -8,10 +8,13 @@ from click.testing import CliRunner
 
 from evogait.cli import cli
 from evogait.gait import MatrixGait, load_gait
-from evogait.motionfile.read import motion_export, motion_to_gait, parse_motion
+from evogait.motionfile.errors import MotionFileError
+from evogait.motionfile.read import parse_motion
+from evogait.motionfile.to_gait import motion_to_gait
+from evogait.motionfile.write import motion_export
 from evogait.robot.bioloid_a.constants import GAIT_IDS, READY_POSE_TICKS, SERVO_IDS
 from evogait.transfer.calibration import Calibration
-from evogait.transfer.errors import LimitError, MotionFileError
+from evogait.transfer.errors import LimitError
 from evogait.units import rad_to_ticks
 
 ENABLE = "enable=0 " + "1 " * 18 + "0 0 0 0 0 0 0"

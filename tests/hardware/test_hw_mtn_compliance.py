@@ -15,9 +15,11 @@ import pytest
 
 from evogait.cli import main
 from evogait.gait import MatrixGait, load_gait_file
-from evogait.motionfile.read import motion_compliance, motion_export, motion_to_gait, parse_motion
+from evogait.motionfile.errors import MotionFileError
+from evogait.motionfile.read import parse_motion
+from evogait.motionfile.to_gait import motion_compliance, motion_to_gait
+from evogait.motionfile.write import motion_export
 from evogait.transfer.calibration import Calibration
-from evogait.transfer.errors import MotionFileError
 
 # Fact sheet section 7, page 31 "Walk Ready", IDs 1..18.
 WALK_READY = [235, 788, 279, 744, 462, 561, 358, 666, 507, 516, 341, 682, 240, 783, 647, 376]

@@ -15,8 +15,8 @@ import pytest
 
 from evogait.cli import main
 from evogait.motionfile.dropin import split_pages
+from evogait.motionfile.errors import MotionFileError
 from evogait.motionfile.read import read_motion
-from evogait.transfer.errors import MotionFileError
 
 BASE = Path(__file__).resolve().parents[1] / "data" / "stock_typea" / "typea_blocks.mtn"
 WRITTEN = range(32, 104)

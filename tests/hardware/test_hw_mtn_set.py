@@ -21,7 +21,8 @@ from evogait.motionfile.dropin import (
     split_pages,
     stock_links,
 )
-from evogait.motionfile.read import read_motion, sample_keyframes
+from evogait.motionfile.read import read_motion
+from evogait.motionfile.to_gait import sample_keyframes
 from evogait.steer import ROLES, STOCK_BLOCKS, builtin_set
 from evogait.transfer.calibration import load_calibration
 from evogait.units import rad_to_ticks

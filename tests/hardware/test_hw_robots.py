@@ -14,8 +14,11 @@ from hw_helpers import small_gait
 from evogait.cli import cli
 from evogait.cm530.gait_program import cm530_project_files
 from evogait.gait import MatrixGait, save_gait
-from evogait.live.bus import Bus, play_gait, read_pose
-from evogait.motionfile.read import motion_export, motion_to_gait, parse_motion
+from evogait.live.bus import Bus, read_pose
+from evogait.live.play import play_gait
+from evogait.motionfile.read import parse_motion
+from evogait.motionfile.to_gait import motion_to_gait
+from evogait.motionfile.write import motion_export
 from evogait.robot import ROBOTS, get_robot
 from evogait.transfer.calibration import (
     Calibration,

@@ -22,8 +22,9 @@ import evogait.gait
 from evogait.cli import cli, main
 from evogait.cm530.gait_program import write_cm530_project
 from evogait.gait import MatrixGait, SinusoidGait
-from evogait.live.bus import Bus, play_gait
-from evogait.motionfile.read import motion_export
+from evogait.live.bus import Bus
+from evogait.live.play import play_gait
+from evogait.motionfile.write import motion_export
 from evogait.robot.bioloid_a.constants import ZERO_TICKS
 from evogait.transfer.calibration import Calibration
 from evogait.transfer.errors import HardwareError, LimitError

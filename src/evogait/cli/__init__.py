@@ -2,7 +2,7 @@
 
 The one click group ``cli`` holds the commands of ``run`` (model, simulate, evolve,
 resume), ``robust`` (robustness), ``results`` (report, compare, video, plot, view),
-``hardware`` (export, import, play, record, pose), ``identify`` (identify) and
+``export`` (export, import), ``live`` (play, record, pose), ``identify`` (identify) and
 ``front`` (front). Errors
 map to exit statuses here only: bad input (any ``EvogaitError``, a failed write, a bad
 option) gives one line ``evogait: error: ...`` on stderr and status 2, Ctrl-C status
@@ -18,7 +18,7 @@ import warnings
 
 import click
 
-from evogait.cli import drive, front, hardware, identify, repertoire, results, robust, run
+from evogait.cli import drive, export, front, identify, live, repertoire, results, robust, run
 from evogait.cli.common import shown_value
 from evogait.errors import EvogaitError
 
@@ -65,7 +65,8 @@ for _command in (
     *run.COMMANDS,
     *robust.COMMANDS,
     *results.COMMANDS,
-    *hardware.COMMANDS,
+    *export.COMMANDS,
+    *live.COMMANDS,
     *identify.COMMANDS,
     *front.COMMANDS,
     *repertoire.COMMANDS,

@@ -5,7 +5,7 @@
 (trial t of ``--seed`` drawn as ``evogait robustness`` draws it), and prints each trial
 and the reached fraction with its Wilson 95 % lower bound. ``--port DEV`` plays the
 steering set on the robot from arrow keys (or a ``--keys`` script) through
-``hardware.driver.drive_robot``.
+``live.steering.drive_robot``.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from evogait.cli.common import (
     shown_value,
     workers_option,
 )
-from evogait.cli.hardware import _baud_option, _calibration_option, _latency_option
+from evogait.cli.robot_options import baud_option, calibration_option, latency_option
 from evogait.errors import InputError
 from evogait.robot.params import PRESETS_KG
 
@@ -105,9 +105,9 @@ class GoalType(click.ParamType):
 @click.option(
     "--port", default=None, help="Drive the robot on this serial device instead (no --goal)."
 )
-@_baud_option
-@_latency_option
-@_calibration_option
+@baud_option
+@latency_option
+@calibration_option
 @click.option(
     "--keys",
     default=None,

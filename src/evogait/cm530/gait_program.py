@@ -48,9 +48,10 @@ from string import Template
 
 import numpy as np
 
+from evogait.atomic import write_tree_atomic
 from evogait.balance.config import BalanceConfig
 from evogait.balance.law import BALANCE_IDS, CHANNELS, GROUPS, REST_MAX, REST_MIN, SIGNS
-from evogait.transfer.errors import HardwareError, write_tree_atomic
+from evogait.transfer.errors import HardwareError
 from evogait.transfer.playback import (
     DEFAULT_STEP_MS,
     RAMP_SETTLE_MS,

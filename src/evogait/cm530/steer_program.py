@@ -3,7 +3,7 @@
 Every gait of the set is cut into the pieces of ``steer.pieces`` (entry, fade in, loop,
 fade out, exit: what the simulator plays for the same switch), each piece sampled at
 the plan's step (``sample``) and rounded to robot ticks through the calibration and the
-safety gate (``to_ticks`` -> ``plan.check_commands``). The rows go into one const table
+safety gate (``to_ticks`` -> ``playback.check_commands``). The rows go into one const table
 in flash (``steer_table.h``) with each piece's first row and row count; one moving
 speed for every row (the speed cap or ``speed``, and the ramps of the pieces plan for
 that speed).
@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from evogait.atomic import write_tree_atomic
 from evogait.balance.config import BalanceConfig
 from evogait.cm530.gait_program import (
     BALANCE_FILES,
@@ -53,7 +54,7 @@ from evogait.steer.gaitset import ROLES, GaitSet
 from evogait.steer.pieces import PIECES, sample, set_pieces, to_ticks
 from evogait.steer.timeline import ready_pose, speed_cap_rad_s
 from evogait.transfer.calibration import Calibration
-from evogait.transfer.errors import HardwareError, LimitError, write_tree_atomic
+from evogait.transfer.errors import HardwareError, LimitError
 from evogait.transfer.playback import (
     DEFAULT_STEP_MS,
     RAMP_SETTLE_MS,

@@ -35,19 +35,18 @@ from typing import Any
 
 import numpy as np
 
-from evogait.live.bus import (
+from evogait.live.bus import Bus
+from evogait.live.errors import ServoError
+from evogait.live.play import PlaybackObserver, PlaybackReport, play_gait
+from evogait.live.registers import (
     ADDR_CW_SLOPE,
     ADDR_PRESENT_POSITION,
     COMPLIANCE_SLOPES,
-    Bus,
-    PlaybackObserver,
-    PlaybackReport,
     describe_error_bits,
-    play_gait,
 )
 from evogait.recording import Recording
 from evogait.transfer.calibration import Calibration
-from evogait.transfer.errors import HardwareError, LimitError, ServoError
+from evogait.transfer.errors import HardwareError, LimitError
 from evogait.transfer.playback import GaitPlan, check_plan
 
 SAMPLE_BYTES = 7

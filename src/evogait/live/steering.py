@@ -22,7 +22,7 @@ terminal tells no releases):
 role's pieces passes ``pieces.to_ticks`` (the safety gate) and ``check_plan`` before the
 first packet; preflight, slow ramp to the ready pose; each sync write checked again, at
 the speed (default: the calibration's cap); every servo read back at least once in every
-``HEALTH_INTERVAL_S`` (0.5 s) of the drive, walking or standing (``bus.HealthMonitor``),
+``HEALTH_INTERVAL_S`` (0.5 s) of the drive, walking or standing (``health.HealthMonitor``),
 an alarm on any one (overload, overheating, voltage, ...) ending the drive; torque off on
 all servos at the end (quit, end of script), on Ctrl-C (``stop``) and on any error, whose
 message is one line.
@@ -45,18 +45,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from evogait.errors import EvogaitError, InputError
-from evogait.live.bus import (
-    Bus,
-    HealthMonitor,
-    _torque_off_note,
-    preflight,
-    ramp_to_start,
-)
+from evogait.live.bus import Bus
+from evogait.live.errors import PlaybackInterruptedError, ServoError
+from evogait.live.health import HealthMonitor
+from evogait.live.play import preflight, ramp_to_start, torque_off_note
 from evogait.steer.gaitset import ROLES, GaitSet
 from evogait.steer.pieces import PIECES, sample, set_pieces, to_ticks
 from evogait.steer.timeline import ready_pose, speed_cap_rad_s
 from evogait.transfer.calibration import Calibration
-from evogait.transfer.errors import HardwareError, LimitError, PlaybackInterruptedError, ServoError
+from evogait.transfer.errors import HardwareError, LimitError
 from evogait.transfer.playback import GaitPlan, check_plan, check_speed, keyframe_speed_shortfall
 
 BUTTONS = ("up", "down", "left", "right")
@@ -361,7 +358,7 @@ class _StopError(Exception):
 
 class _Drive:
     """The playing loop of drive_robot: rows on time, every servo read back at least once
-    in every HEALTH_INTERVAL_S (``bus.HealthMonitor``: a read after each row, more in the
+    in every HEALTH_INTERVAL_S (``health.HealthMonitor``: a read after each row, more in the
     waits between rows where they fit)."""
 
     def __init__(self, bus: Bus, tables: DriveTables, stop: threading.Event, report: DriveReport):
@@ -500,8 +497,8 @@ def drive_robot(
         if isinstance(error, KeyboardInterrupt):
             error = PlaybackInterruptedError("interrupted: drive stopped")
         if isinstance(error, EvogaitError):
-            raise type(error)(str(error) + _torque_off_note(bus)) from None
-        _torque_off_note(bus)
+            raise type(error)(str(error) + torque_off_note(bus)) from None
+        torque_off_note(bus)
         raise
     failed = bus.torque_off()
     report.torque_off = not failed

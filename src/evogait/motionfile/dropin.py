@@ -70,7 +70,8 @@ from pathlib import Path
 import numpy as np
 
 from evogait.atomic import atomic_write_bytes
-from evogait.motionfile.read import (
+from evogait.motionfile.errors import MotionFileError
+from evogait.motionfile.format import (
     DEFAULT_COMPLIANCE,
     DEFAULT_INERTIAL_FORCE,
     LINE_END,
@@ -79,14 +80,14 @@ from evogait.motionfile.read import (
     SPEED_RATE_MIN,
     STEPS_PER_PAGE,
     MotionFile,
-    motion_from_bytes,
-    read_motion_bytes,
 )
+from evogait.motionfile.read import motion_from_bytes, read_motion_bytes
+from evogait.outputs import check_output
 from evogait.steer.gaitset import READY_PAGE, ROLES, STOCK_BLOCKS, GaitSet
 from evogait.steer.pieces import gait_pieces, to_ticks
 from evogait.steer.timeline import Loop, ready_pose, speed_cap_rad_s
 from evogait.transfer.calibration import Calibration
-from evogait.transfer.errors import HardwareError, LimitError, MotionFileError, check_output
+from evogait.transfer.errors import HardwareError, LimitError
 from evogait.transfer.playback import keyframe_speed_shortfall
 from evogait.userfile import shown
 

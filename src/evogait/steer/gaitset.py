@@ -123,7 +123,8 @@ def stock_set(path: str | os.PathLike[str]) -> GaitSet:
     """The loop pages of a stock Type A motion file (``STOCK_BLOCKS``), each imported as
     ``evogait import FILE --pages A-B`` does (default calibration, linear, the
     keyframes as the time grid, the pages' compliance)."""
-    from evogait.motionfile.read import motion_to_gait, read_motion
+    from evogait.motionfile.read import read_motion
+    from evogait.motionfile.to_gait import motion_to_gait
     from evogait.transfer.calibration import load_calibration
 
     motion = read_motion(path)

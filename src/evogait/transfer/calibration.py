@@ -42,11 +42,12 @@ from typing import Any
 
 import numpy as np
 
+from evogait.atomic import write_text_atomic
 from evogait.gait.base import short_repr
 from evogait.robot import DEFAULT_ROBOT, get_robot
 from evogait.robot.registry import UnknownRobotError
 from evogait.robot.spec import RobotSpec
-from evogait.transfer.errors import CalibrationError, write_text_atomic
+from evogait.transfer.errors import CalibrationError
 from evogait.units import RAD_PER_TICK, TICKS_MAX
 from evogait.userfile import load_json, shown
 
