@@ -9,8 +9,9 @@ from tiny_run import TINY, assert_same_run, interrupt_after_generation_1
 
 from evogait import units
 from evogait.evolve.config import ConfigError, parse_config
-from evogait.evolve.problem import TickMatrix, gait_of, make_run_problem, run_timebase
+from evogait.evolve.problem import TickMatrix, make_run_problem, run_timebase
 from evogait.evolve.runner import create_run, run_evolution
+from evogait.evolve.tick_genome import gait_of
 from evogait.evolve.timebase import TimeBase, followable_period_s, servo_speed_rad_s
 from evogait.gait import MatrixGait, SinusoidGait, load_gait_file, original_gait
 from evogait.robot.params import ServoParams

@@ -10,7 +10,8 @@ import re
 import numpy as np
 import pytest
 
-from evogait.evolve.problem import TickMatrix, gait_of, genome_of
+from evogait.evolve.problem import TickMatrix
+from evogait.evolve.tick_genome import gait_of, genome_of
 from evogait.gait import (
     GAITS,
     GaitFileError,

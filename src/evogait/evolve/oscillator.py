@@ -41,14 +41,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from evogait import units
-from evogait.evolve.problem import gait_of, hold_in_ticks
+from evogait.evolve.tick_genome import SAMPLES, gait_of, with_driven
 from evogait.evolve.timebase import GENE_HI, TimeBase
 from evogait.gait import Gait, MatrixGait
 from evogait.gait.mirror import mirror_sign
 
-SAMPLES = 64
-"""Columns of the decoded matrix gait: a 2-harmonic joint curve to within 0.2 % of its
-amplitude under linear interpolation."""
 MAX_HARMONICS = 4
 """Most harmonics per joint a config may ask for."""
 
@@ -74,42 +71,6 @@ def joint_groups(gait: Gait, symmetric: bool) -> tuple[tuple[int, int | None, fl
             taken.add(partner)
         taken.add(k)
     return tuple(groups)
-
-
-def with_driven(gait: Gait, motor_ids: tuple[int, ...]) -> Gait:
-    """``gait`` driving ``motor_ids`` (a superset of its own, in that order): a matrix gait
-    in ticks whose new rows stand still where ``gait`` holds them (its ``hold``, else the
-    ready pose), so it plays exactly as before. ``gait`` itself when nothing is added.
-
-    Raises ValueError if ``gait`` drives a servo ``motor_ids`` lacks.
-    """
-    own = tuple(gait.motor_ids)
-    if own == tuple(motor_ids):
-        return gait
-    missing = [i for i in own if i not in motor_ids]
-    if missing:
-        raise ValueError(f"the gait drives servo(s) {missing} that the genome does not")
-    spec, ids = gait.spec, np.array(own)
-    table = gait.to_matrix(SAMPLES).table
-    rad = units.to_rad(table.T, gait.units, ids, robot=spec)
-    ticks = units.rad_to_ticks(rad, ids, robot=spec).T  # (M, S)
-    held = hold_in_ticks(gait)
-    rows = []
-    for i in motor_ids:
-        if i in own:
-            rows.append(ticks[own.index(i)])
-        else:
-            still = held.get(i, float(spec.ready_pose_ticks[spec.servo_ids.index(i)]))
-            rows.append(np.full(SAMPLES, still))
-    return MatrixGait(
-        table=np.array(rows),
-        motor_ids=tuple(motor_ids),
-        units="ax12",
-        period_s=gait.period_s,
-        hold={i: v for i, v in held.items() if i not in motor_ids},
-        robot=gait.robot,
-        compliance=gait.compliance,
-    )
 
 
 @dataclass(frozen=True)
@@ -241,9 +202,7 @@ class Oscillator:
 
 __all__ = [
     "MAX_HARMONICS",
-    "SAMPLES",
     "Oscillator",
     "OscillatorDecoder",
     "joint_groups",
-    "with_driven",
 ]

@@ -23,6 +23,7 @@ import numpy as np
 
 from evogait import units
 from evogait.evaluate import EvalSpec
+from evogait.evolve.tick_genome import TICK_HI, TICK_LO, gait_of, genome_of, with_driven
 from evogait.evolve.timebase import TimeBase, servo_speed_rad_s
 from evogait.gait import Gait, GaitFileError, MatrixGait, load_gait, original_gait
 from evogait.robot import get_robot
@@ -30,42 +31,6 @@ from evogait.transfer.playback import DEFAULT_STEP_MS
 
 if TYPE_CHECKING:
     from evogait.evolve.config import RunConfig
-
-TICK_LO, TICK_HI = 0.0, float(units.TICKS_MAX)
-"""Gene bounds of the tick matrix: the AX-12's whole range."""
-
-
-def genome_of(gait: Gait, num_timestamps: int) -> np.ndarray:
-    """(M, T) genome in ticks: the gait sampled at T timestamps."""
-    table = gait.to_matrix(num_timestamps).table
-    ids, robot = np.array(gait.motor_ids), gait.spec
-    rad = units.to_rad(table.T, gait.units, ids, robot=robot)
-    return units.rad_to_ticks(rad, ids, robot=robot).T.copy()
-
-
-def hold_in_ticks(template: Gait) -> dict[int, float]:
-    """The template's held servos and values, in ticks."""
-    ids, robot = np.array(sorted(template.hold)), template.spec
-    if not ids.size:
-        return {}
-    vals = np.array([template.hold[i] for i in ids])
-    rad = units.to_rad(vals, template.units, ids, robot=robot)
-    ticks = units.from_rad(rad, "ax12", ids, robot=robot)
-    return dict(zip(ids.tolist(), ticks.tolist(), strict=True))
-
-
-def gait_of(genome: np.ndarray, template: Gait) -> MatrixGait:
-    """Matrix gait in ticks with the template's robot, motors, hold pose (in ticks),
-    period and compliance slopes."""
-    return MatrixGait(
-        table=np.clip(genome, TICK_LO, TICK_HI),
-        motor_ids=template.motor_ids,
-        units="ax12",
-        period_s=template.period_s,
-        hold=hold_in_ticks(template),
-        robot=template.robot,
-        compliance=template.compliance,
-    )
 
 
 def start_gait(cfg: RunConfig) -> Gait:
@@ -135,12 +100,10 @@ class TickMatrix:
     def encode(self, gait: Gait) -> np.ndarray:
         """Genome of a gait (sampled at ``num_timestamps``), its rows in the template's
         servo order; servos the template drives and the gait does not stand still where
-        the gait holds them (``oscillator.with_driven``).
+        the gait holds them (``tick_genome.with_driven``).
 
         Raises ValueError if ``gait`` drives a servo the template does not."""
         if tuple(gait.motor_ids) != tuple(self.template.motor_ids):
-            from evogait.evolve.oscillator import with_driven
-
             gait = with_driven(gait, tuple(self.template.motor_ids))
         genome = genome_of(gait, self.num_timestamps)
         if self.timebase is None:

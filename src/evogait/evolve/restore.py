@@ -15,24 +15,73 @@ bests are gait documents.
 from __future__ import annotations
 
 import json
-from typing import Any
+import warnings
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from evogait.evolve.checkpoint import CheckpointError
+from evogait.evolve import make_strategy
+from evogait.evolve.checkpoint import CheckpointError, latest_intact
+from evogait.evolve.generation import keeps_start, log_row
+from evogait.evolve.problem import make_run_problem, start_gait
+from evogait.evolve.rundir import TIMING_KEYS, RunDirError, read_config
 from evogait.evolve.state import Expected
-from evogait.gait import GaitFileError, gait_from_dict
+from evogait.gait import Gait, GaitFileError, gait_from_dict
+
+if TYPE_CHECKING:
+    from evogait.evolve.config import RunConfig
 
 _NOT_LOGGED = frozenset({"num_evals", "evaluations"})
 """Row fields of the generation's evaluations, which a told state no longer holds."""
 
 
-def check_checkpoint(state: dict, cfg: Any, template: Any, source: str) -> None:
+def check_checkpoint(state: dict, cfg: RunConfig, template: Gait, source: str) -> None:
     """Refuse a checkpoint's state (``checkpoint.load_checkpoint``) that is not one this
-    run reached: its progress, history and stage bests (the runner's check), then
+    run reached: its progress, history and stage bests, its start gait's score, then
     ``check_arrays``. Raises CheckpointError: ``<source>: does not belong to this run (...)``.
     """
-    from evogait.evolve.runner import _check_state
+    s, g = state["stage"], state["generation"]
+    gens = [st.generations for st in cfg.stages]
+    shape = (cfg.search.population_size, *make_run_problem(cfg, template).genome_shape)
+    problem = None
+    if s >= len(gens) or g >= gens[s]:
+        problem = f"stage {s + 1} generation {g} is beyond the config's stages"
+    elif state["population"].shape != shape:
+        problem = f"population shape {state['population'].shape} != {shape}"
+    else:
+        expected = [(k + 1, j) for k in range(s) for j in range(gens[k])]
+        expected += [(s + 1, j) for j in range(g + 1)]
+        logged = [(r.get("stage"), r.get("generation")) for r in state["history"]]
+        num_bests = s + (g == gens[s] - 1)
+        if logged != expected:
+            problem = "its history does not match its stage and generation"
+        elif len(state["stage_bests"]) != num_bests:
+            problem = f"{len(state['stage_bests'])} stage bests, expected {num_bests}"
+    if problem:
+        raise CheckpointError(f"{source}: does not belong to this run ({problem})")
+    _check_start(state, cfg, source)
+    check_arrays(state, cfg, template, source)  # every array, per strategy
 
-    _check_state(state, cfg, template, source)
+
+def _check_start(state: dict, cfg: RunConfig, source: str) -> None:
+    """A checkpoint of a keep_start stage holds its start's score, and no other."""
+    start = state.get("start")
+    expects = keeps_start(cfg) and (state["stage"] > 0 or cfg.search.init.source == "gait")
+    ok = (
+        isinstance(start, dict)
+        and start.get("stage") == state["stage"] + 1
+        and (start.get("fitness") is None or isinstance(start.get("fitness"), float))
+        and isinstance(start.get("metrics"), dict)
+    )
+    if expects and not ok:
+        raise CheckpointError(
+            f"{source}: does not belong to this run (no score of its stage's start gait, "
+            "which search.keep_start evaluates)"
+        )
+    if not expects and start is not None:
+        raise CheckpointError(
+            f"{source}: does not belong to this run (a start gait's score, but "
+            "search.keep_start is off)"
+        )
 
 
 def check_arrays(state: dict, cfg: Any, template: Any, source: str) -> None:
@@ -56,11 +105,6 @@ def check_arrays(state: dict, cfg: Any, template: Any, source: str) -> None:
 
 
 def _why_not(state: dict, cfg: Any, template: Any) -> str | None:
-    from evogait.evolve import make_strategy
-    from evogait.evolve.problem import make_run_problem
-    from evogait.evolve.rundir import TIMING_KEYS
-    from evogait.evolve.runner import _row
-
     s, g = state["stage"], state["generation"]
     strategy = make_strategy(cfg.search.strategy, cfg.search)
     expect = Expected(
@@ -87,7 +131,7 @@ def _why_not(state: dict, cfg: Any, template: Any) -> str | None:
             strategy.check_told(told, rows)
     except ValueError as exc:
         return str(exc)
-    row = _row(cfg, s, g, told, strategy.diversity(told), [], 1.0, start=state.get("start"))
+    row = log_row(cfg, s, g, told, strategy.diversity(told), [], 1.0, start=state.get("start"))
     logged = state["history"][-1]
     for key, value in row.items():
         if key in logged and key not in TIMING_KEYS | _NOT_LOGGED and logged[key] != value:
@@ -115,12 +159,6 @@ def newest_checked(run_dir, strategy: str, what: str, error: type[Exception],
     Returns:
       (config, start gait, checkpoint path, state dict, the strategy's state).
     """
-    from pathlib import Path
-
-    from evogait.evolve import make_strategy
-    from evogait.evolve.checkpoint import latest_intact
-    from evogait.evolve.problem import start_gait
-    from evogait.evolve.rundir import RunDirError, read_config
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -149,8 +187,6 @@ def newest_checked(run_dir, strategy: str, what: str, error: type[Exception],
 
 
 def _warn(line: str) -> None:
-    import warnings
-
     warnings.warn(line, stacklevel=4)
 
 

@@ -44,9 +44,10 @@ from evogait.evaluate import engine_of, make_evaluator
 from evogait.evolve import make_strategy
 from evogait.evolve.checkpoint import CheckpointError, latest_intact, save_checkpoint
 from evogait.evolve.config import ConfigError, RunConfig, with_overrides
+from evogait.evolve.generation import best_of, keeps_start, log_row
 from evogait.evolve.problem import make_run_problem, run_eval_spec, start_gait
 from evogait.evolve.problem import run_balance as spec_balance
-from evogait.evolve.restore import check_arrays
+from evogait.evolve.restore import check_checkpoint
 from evogait.evolve.rundir import (
     EXECUTION_KEYS,
     RunDirError,
@@ -163,13 +164,6 @@ def _warn(line: str) -> None:
     warnings.warn(line, stacklevel=3)
 
 
-def keeps_start(cfg: RunConfig) -> bool:
-    """Whether the run scores and keeps its stages' start gaits (``search.keep_start``).
-    A repertoire never does: its generation 0 adds the start gait to the archive, and its
-    objective is not the [fitness] a start gait is scored by."""
-    return cfg.search.keep_start and cfg.search.strategy != "repertoire"
-
-
 def _stage_start(cfg: RunConfig, template: Gait, stage_bests: list[dict], s: int) -> Gait | None:
     """The gait stage ``s`` starts from and evaluates once (``search.keep_start``), or None.
 
@@ -193,70 +187,10 @@ def _score_start(evaluate, spec, gait: Gait, s: int, mass_kg: float) -> tuple[di
     return {"stage": s + 1, "fitness": f if np.isfinite(f) else None, "metrics": metrics}, metrics
 
 
-def _best_of(state: GAState, start: dict | None) -> tuple[float, dict, bool]:
-    """(fitness, metrics, is the start) of the stage's best: the fittest member, or the
-    start gait when it scored higher (ties go to the member)."""
-    i = state.best_index()
-    fit = float(state.fitness[i])
-    won = start is not None and start["fitness"] is not None
-    if won and np.isfinite(fit) and fit >= start["fitness"]:
-        won = False
-    if won:
-        return start["fitness"], start["metrics"], True
-    return fit, state.metrics[i], False
-
-
-def _check_start(state: dict, cfg: RunConfig, source: str) -> None:
-    """A checkpoint of a keep_start stage holds its start's score, and no other."""
-    start = state.get("start")
-    expects = keeps_start(cfg) and (state["stage"] > 0 or cfg.search.init.source == "gait")
-    ok = (
-        isinstance(start, dict)
-        and start.get("stage") == state["stage"] + 1
-        and (start.get("fitness") is None or isinstance(start.get("fitness"), float))
-        and isinstance(start.get("metrics"), dict)
-    )
-    if expects and not ok:
-        raise CheckpointError(
-            f"{source}: does not belong to this run (no score of its stage's start gait, "
-            "which search.keep_start evaluates)"
-        )
-    if not expects and start is not None:
-        raise CheckpointError(
-            f"{source}: does not belong to this run (a start gait's score, but "
-            "search.keep_start is off)"
-        )
-
-
-def _check_state(state: dict, cfg: RunConfig, template: Gait, source: str) -> None:
-    """A checkpoint's state has the shape and progress its config implies."""
-    s, g = state["stage"], state["generation"]
-    gens = [st.generations for st in cfg.stages]
-    shape = (cfg.search.population_size, *make_run_problem(cfg, template).genome_shape)
-    problem = None
-    if s >= len(gens) or g >= gens[s]:
-        problem = f"stage {s + 1} generation {g} is beyond the config's stages"
-    elif state["population"].shape != shape:
-        problem = f"population shape {state['population'].shape} != {shape}"
-    else:
-        expected = [(k + 1, j) for k in range(s) for j in range(gens[k])]
-        expected += [(s + 1, j) for j in range(g + 1)]
-        logged = [(r.get("stage"), r.get("generation")) for r in state["history"]]
-        num_bests = s + (g == gens[s] - 1)
-        if logged != expected:
-            problem = "its history does not match its stage and generation"
-        elif len(state["stage_bests"]) != num_bests:
-            problem = f"{len(state['stage_bests'])} stage bests, expected {num_bests}"
-    if problem:
-        raise CheckpointError(f"{source}: does not belong to this run ({problem})")
-    _check_start(state, cfg, source)
-    check_arrays(state, cfg, template, source)  # every array, per strategy
-
-
 def _best_gait_doc(cfg, problem, state: GAState, stage: int, generation: int,
                    start: dict | None = None, start_gait: Gait | None = None) -> dict:  # fmt: skip
     """The stage's best gait file: the fittest member, or the start gait when it won."""
-    _, metrics, is_start = _best_of(state, start)
+    _, metrics, is_start = best_of(state, start)
     meta = {
         "run": cfg.name,
         "seed": cfg.seed,
@@ -277,47 +211,6 @@ def _best_gait_doc(cfg, problem, state: GAState, stage: int, generation: int,
     elif spec_balance(cfg).enabled:  # the law it was evaluated with, so simulate replays it
         meta["balance"] = spec_balance(cfg).model_dump(mode="json")
     return gait_to_dict(gait, name=f"{cfg.name}_stage{stage + 1}", meta=meta)
-
-
-def _row(cfg, s, g, state: GAState, diversity: float, new_metrics, wall_s,
-         start: dict | None = None) -> dict:  # fmt: skip
-    num_evals = len(new_metrics)  # individuals
-    trials = cfg.robust.trials
-    evaluations = num_evals * max(trials, 1)  # rollouts: K per individual
-    steps = sum(m.get("sim_steps", 0) for m in new_metrics)
-    fit, metrics = state.fitness, state.metrics
-    finite = fit[np.isfinite(fit)]
-    best_fit, best, is_start = _best_of(state, start)
-    # Only keep_start runs carry these, so other runs' rows stay as they were.
-    kept = {} if start is None else {"best_is_start": is_start}
-    if start is not None and (g == 0 or trials):  # a robust run scores it every generation
-        kept["start_fitness"] = start["fitness"]
-    return {
-        "stage": s + 1,
-        "mass_kg": cfg.stages[s].mass_kg,
-        "generation": g,
-        "best_fitness": best_fit if np.isfinite(best_fit) else None,
-        "mean_fitness": float(finite.mean()) if finite.size else None,
-        "worst_fitness": float(finite.min()) if finite.size else None,
-        "best_distance_m": best["distance_m"],
-        "best_dx_m": best["dx_m"],
-        "best_abs_m": best["abs_m"],
-        "best_fell": best["fell"],
-        "num_fell": int(sum(m["fell"] for m in metrics)),
-        "num_unstable": int(sum(m["unstable"] for m in metrics)),
-        "diversity_ticks": diversity,
-        "num_evals": num_evals,
-        **kept,
-        # The repertoire's archive: cells filled, coverage, QD score, best cell.
-        **(state.row_fields() if hasattr(state, "row_fields") else {}),
-        # Only robust runs carry these, so a nominal run's rows stay as they were.
-        **({"trials": trials, "evaluations": evaluations} if trials else {}),
-        "evals_per_s": evaluations / wall_s if wall_s > 0 else None,
-        "sim_steps_per_s": steps / wall_s if wall_s > 0 else None,
-        "backend": cfg.evaluation.backend,
-        "workers": cfg.evaluation.workers,
-        "wall_s": wall_s,
-    }
 
 
 def run_evolution(
@@ -372,7 +265,7 @@ def run_evolution(
             stage_bests: list[dict] = []
         else:
             path, state = found
-            _check_state(state, cfg, template, str(path))
+            check_checkpoint(state, cfg, template, str(path))
             _check_engine(state, cfg, run_dir)
             history, stage_bests = list(state["history"]), list(state["stage_bests"])
             # Rows the log lacks (a kill between checkpoint and log, a deleted log).
@@ -460,7 +353,7 @@ def _loop(run_dir, cfg, sha, template, log, s, g, state, history, stage_bests,
                     evaluate, gen_spec, start_gait, s, cfg.stages[s].mass_kg
                 )
                 metrics = [*metrics, start_metrics]
-            row = _row(cfg, s, g, ga_state, strategy.diversity(ga_state), metrics,
+            row = log_row(cfg, s, g, ga_state, strategy.diversity(ga_state), metrics,
                        time.monotonic() - t0, start)  # fmt: skip
             row["worker_restarts"] = int(getattr(evaluate, "num_restarts", 0))
             history.append(row)
