@@ -6,6 +6,13 @@ robust-evolved 1.7 kg gait of issue 11; "fast", the fast walk of issue 13; "read
 standing still in the walk-ready pose; "backward", "turn-left", "turn-right",
 "side-left", "side-right", the steering gaits of issue 21 from a repertoire);
 ``load_gait`` resolves either a built-in name or a gait-file path.
+
+Holds ``Gait`` (``base``), the representations (``matrix``; ``function``, the base of
+``polynomial``, ``sinusoid``, ``fourier``), their registry (``representations``), the
+original gait (``original``), mirroring (``mirror``), gait files (``file``) and the
+packaged built-ins (``data/``). May import: numpy and, of evogait, ``checks``,
+``errors``, ``units``, ``atomic``, ``userfile`` and the robot package; nothing that
+runs or scores gaits (``sim``, ``evaluate``, ``evolve``, ...), which import this one.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Everything evogait indexes "by servo" (gait targets, trajectories, actuators) fo
 the spec's ``servo_ids`` order. Units conversion, gaits, the simulator and the model
 summary read the robot from a spec instead of module globals, so a second robot is a
 second spec in the ``evogait.robot.ROBOTS`` registry, not a fork. A spec builds its
-model from a ``RobotParams`` (``build``, ``build_xml``); it is not in the registry itself.
+model from a ``RobotParams`` (``build``, ``build_xml``).
 """
 
 from __future__ import annotations

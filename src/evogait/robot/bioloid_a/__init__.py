@@ -1,4 +1,11 @@
-"""The Robotis Bioloid Premium Type A humanoid: 18 AX-12A servos (the default robot)."""
+"""The Robotis Bioloid Premium Type A humanoid: 18 AX-12A servos (the default robot).
+
+Holds its ``SPEC`` (this module), its constants (IDs, names, axes, zero ticks, ready
+pose), its geometry and link masses (``params``) and its MJCF builder (``build``).
+May import: numpy and, of evogait, ``ax12`` and the robot package's ``spec``,
+``params`` (as a type) and ``actuators``; never the registry's users (``units``,
+``gait``), nor the registry, which ``evogait.robot`` fills with ``SPEC``.
+"""
 
 from __future__ import annotations
 

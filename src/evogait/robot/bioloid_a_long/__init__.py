@@ -13,6 +13,9 @@ change how the robot stands and falls, while the ready crouch still holds on AX-
 default compliance slope (tests/robot/test_bioloid_a_long.py stands it for 2 s). The
 thigh and the non-servo part of the shin are plastic frames, so their masses scale
 with length; servos, torso, arms, hips, ankles and feet keep the Type A's masses.
+
+Holds its ``SPEC`` and ``LONG_LEGS``. May import: ``evogait.robot.bioloid_a`` (whose
+spec and builder it varies) and nothing else of evogait.
 """
 
 from __future__ import annotations
