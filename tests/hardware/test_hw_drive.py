@@ -1,4 +1,4 @@
-"""Live steering (hardware.driver) on the emulated AX-12 bus behind a real pseudo-terminal:
+"""Live steering (live.steering) on the emulated AX-12 bus behind a real pseudo-terminal:
 scripted and terminal keys, the pieces in the sent stream, the safety rules of play."""
 
 from __future__ import annotations
