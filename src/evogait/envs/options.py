@@ -80,8 +80,8 @@ def angles(value: Any, j: int, name: str) -> np.ndarray:
 
 
 def short(value: Any) -> str:
-    """``value`` as the messages show it (``gait.base.short_repr``)."""
-    from evogait.gait.base import short_repr
+    """``value`` as the messages show it (``checks.short_repr``)."""
+    from evogait.checks import short_repr
 
     return short_repr(value)
 

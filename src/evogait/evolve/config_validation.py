@@ -12,8 +12,8 @@ from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
 
+from evogait.checks import short_repr
 from evogait.errors import InputError
-from evogait.gait.base import short_repr
 
 _M = TypeVar("_M", bound=BaseModel)
 
