@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import operator
+import re
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -116,4 +117,84 @@ def as_servo_id(value: Any, what: str, robot: RobotSpec) -> int:
     return motor_id
 
 
-__all__ = ["as_count", "as_int", "as_number", "as_servo_id", "short_repr"]
+def parse_number(value: Any, kind: type = float, lo: float | None = None, hi: float | None = None):
+    """``value`` (text or a number) as a finite ``kind`` within lo..hi, as every numeric
+    flag is parsed; ValueError with one line (the value shown shortened) otherwise.
+
+    Args:
+      value: the text of a flag, or a number (a numpy scalar is taken as its value).
+      kind: ``int`` (a whole number) or ``float``.
+      lo: smallest allowed, None for no bound.
+      hi: largest allowed, None for no bound.
+
+    Returns:
+      The number.
+    """
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, bool):
+        raise ValueError(f"{value!r} is not a number")
+    if isinstance(value, kind):
+        number = value
+    else:
+        text = str(value).strip()
+        try:
+            number = int(text, 10) if kind is int else float(text)
+        except ValueError:
+            if kind is int and _DIGITS.fullmatch(text):  # past int()'s 4300 digits
+                raise ValueError(
+                    f"{shown_value(text, quote=False)} is outside {_bounds(kind, lo, hi)}"
+                ) from None
+            what = "a whole number" if kind is int else "a number"
+            raise ValueError(f"{shown_value(text)} is not {what}") from None
+        except OverflowError:
+            raise ValueError(f"{shown_value(text)} is out of range") from None
+    if kind is float and not math.isfinite(number):
+        raise ValueError(f"{shown_value(value)} is not a finite number")
+    if (lo is not None and number < lo) or (hi is not None and number > hi):
+        raise ValueError(f"{shown_value(value, quote=False)} is outside {_bounds(kind, lo, hi)}")
+    return number
+
+
+def _bounds(kind: type, lo: float | None, hi: float | None) -> str:
+    low, high = (None if b is None else f"{b:d}" if kind is int else f"{b:g}" for b in (lo, hi))
+    if low is not None and high is not None:
+        return f"{low}..{high}"
+    return f">= {low}" if low is not None else f"<= {high}"
+
+
+_DIGITS = re.compile(r"[+-]?[0-9][0-9_]*")
+SHOWN_CHARS = 40
+"""The most characters of a flag's value an error message repeats."""
+
+
+def shown_value(value: Any, quote: bool = True) -> str:
+    """A flag's value as an error message repeats it: at most SHOWN_CHARS characters,
+    and the length of a longer one (``'99999999...' (5000 characters)``).
+
+    Args:
+      value: the value as given (a string) or as parsed (a number of any size).
+      quote: quote a string as repr() does ('x'); False: as given (1e9 is outside ...).
+
+    Returns:
+      The text to put in the message.
+    """
+    if not isinstance(value, (str, float)):
+        return short_repr(value, SHOWN_CHARS)  # an int of any size: no str() of it
+    text = str(value)
+    shown = repr(text) if quote else text
+    if len(shown) <= SHOWN_CHARS:
+        return shown
+    return f"{shown[: SHOWN_CHARS - 3]}... ({len(text)} characters)"
+
+
+__all__ = [
+    "SHOWN_CHARS",
+    "as_count",
+    "as_int",
+    "as_number",
+    "as_servo_id",
+    "parse_number",
+    "short_repr",
+    "shown_value",
+]

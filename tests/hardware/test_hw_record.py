@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import sys
 
 import numpy as np
@@ -218,7 +219,9 @@ def test_an_error_mid_recording_saves_the_partial_recording(tmp_path, gait_file)
         torque = emu.torque()
     assert result.exit_code == 2, result.output
     last = result.output.strip().splitlines()[-1]
-    assert "overload error during the recording" in last and "torque is off" in last
+    # Whichever read sees the alarm first names it: a sample or the health check.
+    assert re.search(r"servo 9 .*overload error during (the recording|cycle \d+)", last), last
+    assert "torque is off" in last
     assert "written to" in last
     assert set(torque.values()) == {0}
     rec = load_recording(out)

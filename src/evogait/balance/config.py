@@ -33,8 +33,8 @@ from evogait.balance.law import (
     Q,
     round_half_away,
 )
+from evogait.checks import short_repr
 from evogait.errors import InputError
-from evogait.gait.base import short_repr
 from evogait.section import Section
 
 Gain = Annotated[float, Field(ge=-MAX_GAIN, le=MAX_GAIN)]

@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import math
-import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple, NoReturn
 
 import click
 
+from evogait.checks import parse_number, shown_value
 from evogait.errors import InputError
 from evogait.evaluate.config import MAX_WORKERS
-from evogait.gait.base import short_repr
 from evogait.robot import DEFAULT_ROBOT, ROBOTS
 from evogait.robot.file import RobotFile, RobotModel, load_robot_file
 from evogait.robot.params import PRESETS_KG, SERVO_MODELS, RobotParams
@@ -25,7 +23,9 @@ class Number(click.ParamType):
 
     click's ``float`` and ``FloatRange`` accept ``nan`` (and ``inf`` for ``float``), and
     NaN passes every range comparison; a flag of this type is refused with one line
-    (exit 2) before the command does anything, a port or a run directory included.
+    (exit 2) before the command does anything, a port or a run directory included. The
+    parsing is ``checks.parse_number``, which the library (the Gymnasium environment)
+    calls for its own arguments.
     """
 
     def __init__(self, kind: type = float, lo: float | None = None, hi: float | None = None):
@@ -35,61 +35,11 @@ class Number(click.ParamType):
     def __repr__(self) -> str:
         return f"Number({self.name}, {self.lo}, {self.hi})"
 
-    def _bounds(self) -> str:
-        lo, hi = (None if b is None else f"{b:d}" if self.kind is int else f"{b:g}"
-                  for b in (self.lo, self.hi))  # fmt: skip
-        if lo is not None and hi is not None:
-            return f"{lo}..{hi}"
-        return f">= {lo}" if lo is not None else f"<= {hi}"
-
     def convert(self, value, param, ctx):  # noqa: ANN001, ANN201 - click's signature
-        if isinstance(value, bool):
-            self.fail(f"{value!r} is not a number", param, ctx)
-        if isinstance(value, self.kind):
-            number = value
-        else:
-            text = str(value).strip()
-            try:
-                number = int(text, 10) if self.kind is int else float(text)
-            except ValueError:
-                if self.kind is int and _DIGITS.fullmatch(text):  # past int()'s 4300 digits
-                    outside = f"{shown_value(text, quote=False)} is outside {self._bounds()}"
-                    self.fail(outside, param, ctx)
-                what = "a whole number" if self.kind is int else "a number"
-                self.fail(f"{shown_value(text)} is not {what}", param, ctx)
-            except OverflowError:
-                self.fail(f"{shown_value(text)} is out of range", param, ctx)
-        if self.kind is float and not math.isfinite(number):
-            self.fail(f"{shown_value(value)} is not a finite number", param, ctx)
-        low = self.lo is not None and number < self.lo
-        if low or (self.hi is not None and number > self.hi):
-            self.fail(f"{shown_value(value, quote=False)} is outside {self._bounds()}", param, ctx)
-        return number
-
-
-_DIGITS = re.compile(r"[+-]?[0-9][0-9_]*")
-SHOWN_CHARS = 40
-"""The most characters of a flag's value an error message repeats."""
-
-
-def shown_value(value: Any, quote: bool = True) -> str:
-    """A flag's value as an error message repeats it: at most SHOWN_CHARS characters,
-    and the length of a longer one (``'99999999...' (5000 characters)``).
-
-    Args:
-      value: the value as given (a string) or as parsed (a number of any size).
-      quote: quote a string as repr() does ('x'); False: as given (1e9 is outside ...).
-
-    Returns:
-      The text to put in the message.
-    """
-    if not isinstance(value, (str, float)):
-        return short_repr(value, SHOWN_CHARS)  # an int of any size: no str() of it
-    text = str(value)
-    shown = repr(text) if quote else text
-    if len(shown) <= SHOWN_CHARS:
-        return shown
-    return f"{shown[: SHOWN_CHARS - 3]}... ({len(text)} characters)"
+        try:
+            return parse_number(value, self.kind, self.lo, self.hi)
+        except ValueError as exc:
+            self.fail(str(exc), param, ctx)
 
 
 FLOAT = Number(float)

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from evogait.checks import parse_number
 from evogait.errors import InputError
 from evogait.evolve.config_validation import validate_section
 from evogait.evolve.simulate_options import SimulateOptions
@@ -38,19 +39,14 @@ def number(name: str, value: Any, kind: type, lo: float, hi: float) -> Any:
       hi: the largest value allowed.
 
     Returns:
-      The number (``cli.common.Number``: finite, a whole number for ``int``, within
-      lo..hi); ``InputError`` naming ``name`` otherwise.
+      The number (``checks.parse_number``, as ``cli.common.Number`` parses a flag:
+      finite, a whole number for ``int``, within lo..hi); ``InputError`` naming
+      ``name`` otherwise.
     """
-    import click
-
-    from evogait.cli.common import Number
-
-    if isinstance(value, np.generic):
-        value = value.item()
     try:
-        return Number(kind, lo, hi).convert(value, None, None)
-    except click.BadParameter as exc:
-        raise InputError(f"{SOURCE}: {name}: {exc.message}") from None
+        return parse_number(value, kind, lo, hi)
+    except ValueError as exc:
+        raise InputError(f"{SOURCE}: {name}: {exc}") from None
 
 
 def angles(value: Any, j: int, name: str) -> np.ndarray:

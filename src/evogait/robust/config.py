@@ -33,8 +33,8 @@ from typing import Annotated, Any
 
 from pydantic import AfterValidator, Field, ValidationError
 
+from evogait.checks import short_repr
 from evogait.errors import InputError
-from evogait.gait.base import short_repr
 from evogait.section import Section
 from evogait.userfile import load_document
 

@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 
 from evogait.balance.config import BalanceConfig
+from evogait.checks import short_repr
 from evogait.errors import InputError
 from evogait.evaluate.config import MAX_WORKERS
 from evogait.gait import Gait
-from evogait.gait.base import short_repr
 from evogait.metrics import speed_m_s, walked_time
 from evogait.robot.params import RobotParams
 from evogait.robust.config import PARAMETERS, RandomiseConfig

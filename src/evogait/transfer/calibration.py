@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from evogait.atomic import write_text_atomic
-from evogait.gait.base import short_repr
+from evogait.checks import short_repr
 from evogait.robot import DEFAULT_ROBOT, get_robot
 from evogait.robot.registry import UnknownRobotError
 from evogait.robot.spec import RobotSpec
