@@ -1,4 +1,4 @@
-"""The CEABOT 2017 fast walk in the simulator: open loop, then with gyro balance (issue 23).
+"""The CEABOT 2017 fast walk in the simulator: open loop, then with gyro balance.
 
 The gait is pages 5-6 (``fst_F_R_L_M``, ``fst_F_L_R_M``) of the team's motion file
 (aniolgarcia/Bioloid_CEABOT17, ``useful/mtn pages/ceabot_motions_real.mtn``; the

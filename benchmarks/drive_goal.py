@@ -1,4 +1,4 @@
-"""Walking to a goal (issue 22): the goal-seeking controller's bars over random robots.
+"""Walking to a goal: the goal-seeking controller's bars over random robots.
 
 Measured 2026-12-24 on a shared 2-core AMD EPYC (other jobs running; 128 s), MuJoCo 4.0.1,
 evogait at 7fae513 (the turn look-ahead stops at the first turn past the goal), with

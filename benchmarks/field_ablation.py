@@ -1,6 +1,6 @@
 """What each part of the field ranges costs a gait: the field ranges with one part taken out.
 
-Issue 23 asks a fast walk to keep, over 100 trials of the ``field`` ranges
+A fast walk should keep, over 100 trials of the ``field`` ranges
 (experiments/ranges/field.toml), a 10th-percentile speed at least the stock walk's. This
 script finds which of the field ranges' parts cost each gait its speed: for every gait
 and every row of ``ABLATIONS`` it plays the same ``--trials`` variants (seed ``--seed``)

@@ -1,4 +1,4 @@
-"""True vs fitted parameters of `evogait identify` on synthetic recordings (issue 12).
+"""True vs fitted parameters of `evogait identify` on synthetic recordings.
 
 A robot with known, non-default parameters (tests/identify/ground_truth.py) records a
 step test on the stand (knee 13, slopes 16/32/64, 100 Hz) and one cycle of a sway gait

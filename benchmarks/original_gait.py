@@ -5,9 +5,9 @@ on the nominal model and prints forward distance, drift, ABS, whether it fell, a
 thesis fitness F (eq. 4.2) and F - ABS (eq. 4.4). Re-run it whenever a physical default
 changes and put the table before/after in the note.
 
-``--ablation`` also plays it on the servo model before issue 11 (kp = stall / slope,
-12 V, no margin, punch, ticks, control period or latency) and then adds the measured
-effects one at a time, to show what each changes.
+``--ablation`` also plays it on the formula servo model, the one before the measured one
+(kp = stall / slope, 12 V, no margin, punch, ticks, control period or latency) and then
+adds the measured effects one at a time, to show what each changes.
 
 Run: python benchmarks/original_gait.py [--masses 0.58,1.3,1.5,1.7] [--ablation] [--json]
 """
@@ -28,7 +28,7 @@ from evogait.sim.scenario import Scenario
 
 NEW = ServoParams()
 STEPS = {
-    "before issue 11": {},
+    "formula servo model": {},
     "+ measured stiffness": {"stiffness_scale": 1.0},
     "+ 11.1 V": {"supply_voltage_v": NEW.supply_voltage_v},
     "+ margin and punch": {"compliance_margin": NEW.compliance_margin, "punch": NEW.punch},

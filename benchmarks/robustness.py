@@ -1,4 +1,4 @@
-"""How robust are gaits on randomised physics? One table over N random variants (issues 11, 23).
+"""How robust are gaits on randomised physics? One table over N random variants.
 
 For each gait (a built-in name such as ``original``, a gait file, a run directory,
 meaning its ``best.json``, or pages of a RoboPlus motion file, ``FILE.mtn:A-B``,
@@ -45,8 +45,8 @@ Run: python benchmarks/robustness.py [--trials 100] [--mass 1.7] [--seed 0]
 
 ``--plot DIR`` also draws each row's median against its p10 speed, a panel per range set
 (``DIR/robustness_speeds.png`` and ``.svg``; existing figures are replaced only with
-``--force``, and never in a run directory's tree); ``--reference NAME`` draws issue 23's bars
-against that row (1.5x its median, its p10) and shades where a walk meets both.
+``--force``, and never in a run directory's tree); ``--reference NAME`` draws the fast walk's
+bars against that row (1.5x its median, its p10) and shades where a walk meets both.
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ from evogait.sim.scenario import Scenario
 FLAGS = {"num_cycles": "--cycles", "num_workers": "--workers"}
 """Library parameter -> this script's flag, where the names differ."""
 HEADING_DEG = 15.0
-"""A trial keeps its heading when it ends within this many degrees of it (issue 23)."""
+"""A trial keeps its heading when it ends within this many degrees of it."""
 BALANCE_MODES = {"off": (False,), "on": (True,), "both": (False, True)}
 """``--balance`` -> the balance settings each gait is played with (True: ``balance_law``)."""
 _MTN_PAGES = re.compile(r"^(?P<path>.+\.mtn):(?P<pages>\d+-\d+)$", re.I)
@@ -260,7 +260,7 @@ def table(rows: list[dict]) -> str:
 
 
 BAR_MEDIAN_FACTOR = 1.5
-"""Issue 23's median bar: at least this times the reference walk's median speed."""
+"""The fast walk's median bar: at least this times the reference walk's median speed."""
 
 
 FIGURE_STEM = "robustness_speeds"
@@ -286,7 +286,7 @@ def plot(rows: list[dict], out_dir: str | Path, reference: str | None = None) ->
 
 def speeds_figure(rows: list[dict], reference: str | None = None):  # noqa: ANN201 - a Figure
     """Each row's median against its p10 speed (cm/s), one panel per range set. With
-    ``reference`` (a row name), each panel also draws issue 23's bars against that gait's
+    ``reference`` (a row name), each panel also draws the fast walk's bars against that gait's
     open-loop row: 1.5x its median speed (a dashed vertical line) and its p10 (a dotted
     horizontal one), and shades where a walk meets both."""
     import matplotlib.pyplot as plt
@@ -376,7 +376,9 @@ def main() -> int:
     ap.add_argument("--plot", metavar="DIR", help="also draw median against p10 speed in DIR")
     ap.add_argument("--force", action="store_true", help="with --plot: replace its figures")
     ap.add_argument(
-        "--reference", metavar="NAME", help="with --plot: draw issue 23's bars against this row"
+        "--reference",
+        metavar="NAME",
+        help="with --plot: draw the fast walk's bars against this row",
     )
     args = ap.parse_args()
     try:

@@ -1,6 +1,6 @@
 """What the speed cap costs a gait: the same gait played faster, and the joint speed it needs.
 
-Issue 23 asks for a fast walk of at least 15 cm/s on the nominal 1.7 kg robot over 30 s,
+A fast walk should make at least 15 cm/s on the nominal 1.7 kg robot over 30 s,
 straight. Every evolved gait keeps to ``[search.period] speed_cap`` (300 AX-12
 moving-speed units, 3.49 rad/s, the cap ``play`` and ``export`` send at most; the period
 gene stays ``ROUNDING`` below it), so that the robot plays it as simulated. This script

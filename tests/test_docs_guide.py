@@ -3,6 +3,9 @@
 - No page (README.md, every page under docs/) names an issue or a pull request, or tells
   the work's history ("this session"); what changed goes to CHANGELOG.md, measured results
   to docs/benchmarks.md.
+- No docstring, string literal or comment under src/evogait/ and benchmarks/ names an
+  issue either: the API reference renders the module docstrings, ``--help`` the help
+  strings.
 - Every guide page (docs/*.md, not the generated API reference) opens, after its title,
   with a short paragraph saying what it is for, and then something to try: a fenced code
   block (a command or a few lines of Python) before its first table and before its
@@ -12,7 +15,10 @@
 
 from __future__ import annotations
 
+import ast
+import io
 import re
+import tokenize
 from pathlib import Path
 
 import pytest
@@ -166,3 +172,36 @@ def test_the_issue_pattern(text, named):
 )
 def test_the_opening_rule(text, fine):
     assert (opening_problems(text) == []) == fine
+
+
+SOURCE_FILES = sorted(
+    [*(ROOT / "src" / "evogait").rglob("*.py"), *(ROOT / "benchmarks").glob("*.py")]
+)
+"""The code whose docstrings, help strings and printed labels users read (the API pages
+render the module docstrings; ``--help`` shows the help strings)."""
+
+
+def source_issue_mentions(path: Path) -> list[str]:
+    """Each string literal or comment of a Python file naming an issue (``line: text``)."""
+    text = path.read_text(encoding="utf-8")
+    hits = []
+    for node in ast.walk(ast.parse(text, filename=str(path))):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            for n, line in enumerate(node.value.splitlines()):
+                if ISSUE_WORD.search(line) or HISTORY.search(line):
+                    hits.append(f"{node.lineno + n}: {line.strip()[:100]}")
+    for tok in tokenize.generate_tokens(io.StringIO(text).readline):
+        if tok.type == tokenize.COMMENT and (
+            ISSUE_WORD.search(tok.string)
+            or ISSUE_HASH.search(tok.string.lstrip("# "))
+            or HISTORY.search(tok.string)
+        ):
+            hits.append(f"{tok.start[0]}: {tok.string.strip()[:100]}")
+    return sorted(hits, key=lambda h: int(h.split(":")[0]))
+
+
+def test_no_docstring_help_string_or_comment_names_an_issue():
+    named = {
+        str(p.relative_to(ROOT)): hits for p in SOURCE_FILES if (hits := source_issue_mentions(p))
+    }
+    assert named == {}

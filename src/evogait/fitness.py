@@ -21,7 +21,7 @@ DISTANCES = ("straightness", "euclidean", "speed")
 to play (``[simulation] duration_s``, else cycles x period; see ``fitness_of``)."""
 
 DIRECTIONS = ("forward", "backward", "left", "right")
-"""Directions of travel the straightness D can reward (a steering gait's, issue 21)."""
+"""Directions of travel the straightness D can reward (a steering gait's)."""
 
 Weight = Annotated[float, Field(ge=0, le=MAX_WEIGHT)]
 

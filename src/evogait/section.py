@@ -2,7 +2,7 @@
 
 Each subsystem declares its own section next to its code (``fitness.FitnessConfig``,
 ``sim.config.SimulationConfig``, ``evaluate.config.EvaluationConfig``, the search's
-``evolve.config.SearchConfig``); ``evolve.config.RunConfig`` puts them together and is
+``evolve.search_config.SearchConfig``); ``evolve.config.RunConfig`` puts them together and is
 the one place config files and command-line flags are validated.
 """
 

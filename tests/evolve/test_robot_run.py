@@ -1,7 +1,7 @@
 """A run on the second robot: the robot is carried by the run's config, end to end.
 
 ``simulation.robot`` reaches evaluation (``EvalSpec``/``Scenario``), the evolved gaits
-(``problem.gait_of``: they name their robot), checkpoints and resume, and the report's
+(``tick_genome.gait_of``: they name their robot), checkpoints and resume, and the report's
 re-simulation (``viz.rundata``).
 """
 

@@ -30,7 +30,7 @@ from evogait.units import rad_to_ticks
 DATA = Path(__file__).resolve().parents[1] / "data" / "stock_typea"
 BASE = DATA / "typea_blocks.mtn"
 WRITTEN = range(32, 104)
-# The stock forward block (module docstring of mtn_set), read off the stock file by hand.
+# The stock forward block (module docstring of motionfile.dropin), read off the stock file by hand.
 FORWARD_LINKS = {
     32: (33, 33), 33: (38, 42), 34: (35, 35), 35: (36, 40), 36: (37, 37), 37: (38, 42),
     38: (39, 39), 39: (36, 40), 40: (41, 41), 41: (0, 0), 42: (43, 43), 43: (0, 0),

@@ -15,7 +15,7 @@ from evogait.errors import InputError
 from evogait.evolve.checkpoint import find_latest, load_checkpoint
 from evogait.viz.repertoire import Archive, Axis, find_cell, nearest_cell, plot_archive
 
-# /tmp/qd/tiny.toml: 8 gaits a generation from the fast gait and 'ready', 3 generations
+# QD_RUN: 8 gaits a generation from the fast gait and 'ready', 3 generations
 # of 2 s each on the 1.7 kg robot over an 8 x 6 grid (about 15 s on 2 cores).
 QD_RUN = {
     "name": "qdtiny",

@@ -4,6 +4,9 @@
 C code. ``config``: ``BalanceConfig``, the ``[balance]`` section and a gait file's
 ``meta.balance``. ``loop``: the law closed around the simulated gyro
 (``evogait.sim.gyro``) in a rollout.
+
+May import: ``robot``, ``gait``, ``sim`` (``loop`` only) and the base (``errors``,
+``checks``, ``section``, ``userfile``); never ``evolve``, ``live``, ``cli``.
 """
 
 from evogait.balance.config import (

@@ -49,7 +49,7 @@ class BalanceConfig(Section):
     """``[balance]``: gyro feedback to the leg servos while a walking gait plays.
 
     A positive gain turns the joint against the torso's rotation (``law.SIGNS``); the
-    default 0.1 on every group is the mildest of the hand-picked sets measured (issue 23:
+    default 0.1 on every group is the mildest of the hand-picked sets measured (at
     1.7 kg, 20 s, the fast and the stock forward walk stay up on 20/20 variants; 0.5 on
     the knees and ankles falls on most).
     """

@@ -7,6 +7,8 @@ resume), ``robust`` (robustness), ``results`` (report, compare, video, plot, vie
 map to exit statuses here only: bad input (any ``EvogaitError``, a failed write, a bad
 option) gives one line ``evogait: error: ...`` on stderr and status 2, Ctrl-C status
 130; never a traceback.
+
+May import: any evogait package; nothing imports ``cli``.
 """
 
 from __future__ import annotations

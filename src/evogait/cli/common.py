@@ -91,7 +91,7 @@ OPTION_KEYS = {
 
 
 def options(**flags):
-    """The flags validated by the same bounds as a run config (evolve.config)."""
+    """The flags validated by the same bounds as a run config (evolve.config_bounds)."""
     from evogait.evolve.simulate_options import parse_options
 
     data = {OPTION_KEYS[k]: v for k, v in flags.items() if v is not None}

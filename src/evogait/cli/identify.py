@@ -1,4 +1,4 @@
-"""Command ``identify``: fit the simulator to recordings of the robot (issue 12)."""
+"""Command ``identify``: fit the simulator to recordings of the robot."""
 
 from __future__ import annotations
 

@@ -20,7 +20,7 @@ at 57600 bps).
 Gyro balance (``evogait.balance``, off unless the gait's ``balance`` is enabled): the
 program then also gets ``BALANCE_FILES``: ``balance.c`` + ``balance.h``, the law of
 ``balance.law`` in the same integers (shared with the steering program of
-``cm530_set``), ``balance_gains.h`` (the gains, filter and limit as constants) and
+``cm530.steer_program``), ``balance_gains.h`` (the gains, filter and limit as constants) and
 ``gyro_cm530.c`` (the GS-12's X and Y outputs on ports 3 and 4, through the CM-530's
 74HC4052 multiplexer into the STM32's 12-bit ADCs, shifted right by 2 to RoboPlus'
 0..1023 as the Robotis e-manual's CM-530 examples do ("07 OLLO MOTOR POSITION": values

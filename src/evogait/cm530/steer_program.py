@@ -13,7 +13,7 @@ Robotis Zigbee API (``zgb_initialize``, ``zgb_rx_check``, ``zgb_rx_data``; fact 
 section 11: U=1, D=2, L=4, R=8) and plays ``BUTTON_ROLES``: a gait's entry and fade in,
 its loop while its buttons are held, its fade out and exit when they change; no button
 ends the walk in the ready pose. Bus, limits, speed cap, START and torque off are those
-of the gait program (``cm530.py``), whose board files it shares (``SHARED_FILES``).
+of the gait program (``cm530.gait_program``), whose board files it shares (``SHARED_FILES``).
 The steering files live in their own package-data folder ``steer_project/`` so the gait
 project's folder keeps exactly the gait program's files.
 

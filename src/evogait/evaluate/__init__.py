@@ -4,6 +4,10 @@
 only by the Ray backend and listing the names imports no simulator); config literals
 and command-line choices derive from it. ``make_evaluator(backend, num_workers,
 address)`` builds one; ``EvalSpec`` and ``evaluate_genomes`` live in ``evaluate.base``.
+
+May import: ``sim``, ``robot``, ``gait``, ``balance``, ``fitness``, ``score``, ``robust``
+(a trial's robot variant) and the base (``errors``, ``section``, ``registry``); never
+``evolve``, ``viz``, ``cli``.
 """
 
 from __future__ import annotations

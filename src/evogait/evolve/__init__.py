@@ -8,6 +8,12 @@ over ``state.NSGAState``), ``repertoire.Repertoire`` the fourth (quality diversi
 pyribs' CMA-MAE or MAP-Elites over ``state.QDState``); ``problem`` turns genomes into
 gaits for evaluation; ``runner`` is the only loop. The registries below are the single
 source of the strategy and representation names (config literals derive from them).
+
+May import: everything below it (``robot``, ``gait``, ``sim``, ``balance``, ``fitness``,
+``metrics``, ``evaluate``, ``robust``, ``transfer`` for the speed cap and the playback
+step, and the base: ``errors``, ``checks``, ``section``, ``registry``, ``outputs``,
+``userfile``, ``atomic``); ``viz`` only inside ``tensorboard_log``'s figure function;
+never ``live``, ``cli``.
 """
 
 from __future__ import annotations

@@ -45,8 +45,8 @@ from evogait.gait import Gait
 NUM_GAINS = len(GAIN_NAMES)
 """Gain genes: one per joint group."""
 DEFAULT_GAIN_MAX = 0.5
-"""Largest evolved gain in ticks per count (issue 23: 0.5 on the knees and ankles
-already falls on most variants by hand; 0.1 is the default)."""
+"""Largest evolved gain in ticks per count (by hand, 0.5 on the knees and ankles
+already falls on most variants; 0.1 is the default)."""
 
 
 def gains_of(genes: np.ndarray, gain_max: float) -> tuple[float, ...]:

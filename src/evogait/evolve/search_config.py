@@ -70,7 +70,7 @@ class PeriodConfig(Section):
     speed_cap: int = Field(DEFAULT_SPEED_CAP, ge=1, le=TICKS_MAX)
     """Fastest joint speed a gait may ask for, in AX-12 moving-speed units (0.111 rpm
     each): 300 (3.5 rad/s) is the speed cap `play` and `export` send at most by default
-    (hardware/calibration.py), so an evolved gait plays on the robot as it was simulated,
+    (transfer/calibration.py), so an evolved gait plays on the robot as it was simulated,
     without lagging behind its table. The servo's own top speed (5.7 rad/s at 11.1 V)
     bounds it too. Raise it with the calibration's ``speed_cap``."""
 

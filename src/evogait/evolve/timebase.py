@@ -1,6 +1,6 @@
 """The time base as a gene: a gait's period (seconds per cycle) searched with its shape.
 
-Every genome's genes lie in the AX-12's tick range [0, 1023] (``problem.TICK_LO``,
+Every genome's genes lie in the AX-12's tick range [0, 1023] (``tick_genome.TICK_LO``,
 ``TICK_HI``), so that the strategies' step sizes (the GA's ``mutation_sigma`` in ticks,
 CMA-ES's ``sigma0`` as a fraction of the range) mean the same share of a gene's range in
 every representation. The period gene g maps log-uniformly onto [min_s, max_s]:

@@ -2,9 +2,9 @@
 
 ``GAITS`` maps each representation's ``name`` to its class; ``BUILTIN_GAITS`` maps
 built-in gait names to factories ("original", the thesis' start gait; "robust", the
-robust-evolved 1.7 kg gait of issue 11; "fast", the fast walk of issue 13; "ready",
+robust-evolved 1.7 kg gait; "fast", the fast 1.7 kg walk; "ready",
 standing still in the walk-ready pose; "backward", "turn-left", "turn-right",
-"side-left", "side-right", the steering gaits of issue 21 from a repertoire);
+"side-left", "side-right", the steering gaits chosen from a repertoire);
 ``load_gait`` resolves either a built-in name or a gait-file path.
 
 Holds ``Gait`` (``base``), the representations (``matrix``; ``function``, the base of
@@ -60,12 +60,12 @@ def _packaged(name: str) -> Gait:
 
 def robust_gait() -> Gait:
     """The robust-evolved 1.7 kg gait: the best of ``experiments/robust_curriculum.toml``
-    (seed 0), every individual scored on 5 random variants of the robot (issue 11)."""
+    (seed 0), every individual scored on 5 random variants of the robot."""
     return _packaged(ROBUST_GAIT_FILE)
 
 
 def fast_gait() -> Gait:
-    """The fast 1.7 kg walk (issue 13): CMA-ES over the oscillator genome and the period,
+    """The fast 1.7 kg walk: CMA-ES over the oscillator genome and the period,
     ``experiments/fast_walk.toml`` from standing, then ``experiments/fast_robust.toml``
     scored on 6 random variants per individual."""
     return _packaged(FAST_GAIT_FILE)
@@ -88,7 +88,7 @@ def ready_gait() -> Gait:
 
 
 STEERING_GAITS = ("backward", "turn-left", "turn-right", "side-left", "side-right")
-"""The steering built-ins of issue 21, each chosen from a repertoire run at 1.7 kg by
+"""The steering built-ins, each chosen from a repertoire run at 1.7 kg by
 ``experiments/select_steering.py`` (``meta.selection``: cell, archive values, nominal and
 validation numbers; ``meta.made_by``: commands, config, seed, commit), the cells a stock
 Robotis motion file has beside its forward walk; data/<name>.json in this package."""

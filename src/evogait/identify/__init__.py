@@ -4,6 +4,9 @@
 the fittable parameters and their boxes, ``fit`` runs CMA-ES (a bounded 1-D search for
 one coordinate), ``robotfile`` writes the result as a robot file, ``synthetic`` makes
 recordings of a robot with known parameters.
+
+May import: ``recording``, ``sim``, ``robot``, ``errors``; never ``live`` (it fits
+recordings, it does not make them), ``evolve``, ``cli``.
 """
 
 from evogait.identify.fit import DEFAULT_PARAMS, Fit, identify

@@ -1,6 +1,6 @@
 """Replay a recording in the simulator and measure how far the model is from it.
 
-A recording (``hardware.recording``) holds the goal rows the controller sent and the
+A recording (``evogait.recording``) holds the goal rows the controller sent and the
 positions the servos reported. ``segments`` cuts it into the pieces simulated on their
 own: a gait recording is one piece on the floor, starting standing in its first goal
 row (the simulator's usual start) with recording time 0 at the first goal; a step

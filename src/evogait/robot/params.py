@@ -127,7 +127,7 @@ class ServoParams:
     """Moving-speed register (address 32): 0 = as fast as the motor can, else 0.111 rpm/unit."""
     control_period_s: float = 0.024
     """Time between goal updates: the rows of the live player and the CM-530 program,
-    three 8 ms ticks of the motion engine (``hardware.plan.DEFAULT_STEP_MS``) [V];
+    three 8 ms ticks of the motion engine (``transfer.playback.DEFAULT_STEP_MS``) [V];
     0 = a new goal every physics step."""
     latency_s: float = 0.0174
     """Delay from a goal being sent to the servo acting on it: the lowest AX-12+
@@ -314,7 +314,7 @@ FORMULA_SERVO = ServoParams(
     latency_s=0.0,
     quantise_goals=False,
 )
-"""The servo model before the measurements (evogait <= issue 10): kp = stall / (32 ticks),
+"""The servo model before the measured one (the formula model): kp = stall / (32 ticks),
 12 V, no margin or punch, goals continuous and immediate. It reproduces those results
 (benchmarks/original_gait.py --ablation; tests/regression)."""
 

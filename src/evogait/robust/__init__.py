@@ -4,6 +4,10 @@ A gait that walks on the nominal model may fall on the real robot; ``variants`` 
 robots whose mass, floor, servo torque, stiffness, armature and gear friction vary within
 ``RandomiseConfig``, deterministically from (seed, stage, generation, trial), and
 ``robustness`` measures how a gait fares on them (``evogait robustness``).
+
+May import: ``sim``, ``robot``, ``gait``, ``balance``, ``fitness``, ``metrics``, ``score``,
+``evaluate`` (its worker bound and evaluators) and the base (``errors``, ``checks``,
+``section``, ``userfile``); never ``evolve``, ``viz``, ``cli``.
 """
 
 from evogait.robust.config import (

@@ -3,8 +3,8 @@
 Each entry is a closed interval ``[lo, hi]`` drawn uniformly (a zero-width interval
 fixes the parameter), except the compliance slope, a set of AX-12 slope steps drawn with
 equal chance. Scales multiply the base robot's value; the floor friction is absolute.
-The first six defaults are the ranges of issue 11's measured baseline; the rest come
-from the fact sheet's measurements where it has them (voltage, stiffness, latency) and
+The first six defaults are the ranges of the first measured robustness baseline; the rest
+come from the fact sheet's measurements where it has them (voltage, stiffness, latency) and
 are estimates [E] where it has none (CoM, floor slope, noise). A variant also draws a
 noise seed, last; a gait's own per-servo compliance slopes (from RoboPlus pages)
 override the drawn slope. The ``servo_*`` ranges are drawn per servo (each unit its

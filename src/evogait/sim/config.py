@@ -89,8 +89,8 @@ class SimulationConfig(Section):
     with the measured servo, >= 0.974 with the formula one; benchmarks/timestep_study.py)."""
     servo: ServoModel = "measured"
     """Servo model: 'measured' (the AX-12 from its measurements, robot/params.py) or
-    'formula' (kp = stall / slope, ideal goals: the model before issue 11; run
-    directories written before it read as 'formula', which is what they ran)."""
+    'formula' (kp = stall / slope, ideal goals: the model before the measured one;
+    run directories written before it read as 'formula', which is what they ran)."""
     model: RobotModel = RobotModel()
     """Identified parameters of the robot: ``servo`` and ``body`` tables of ServoParams
     and RobotParams fields to override (a robot file's, ``evolve --robot FILE.toml``;

@@ -20,7 +20,7 @@ from evogait.robot.params import RobotParams
 
 def control_period(period_s: float, control_period_s: float) -> float:
     """The controller's step for a gait of ``period_s``: a whole number of steps per cycle
-    (as ``hardware.plan`` cuts a cycle), about ``control_period_s``; 0 = continuous."""
+    (as ``transfer.playback`` cuts a cycle), about ``control_period_s``; 0 = continuous."""
     if control_period_s <= 0:
         return 0.0
     return period_s / max(1, math.floor(period_s / control_period_s + 0.5))

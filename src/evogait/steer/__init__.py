@@ -5,6 +5,10 @@ pages of a user's motion file, or a TOML set). ``timeline``: gaits end to end wi
 generated transitions between them (ramps within the speed cap, fades about a gait's
 mean pose), a ``GaitLike`` the simulator plays. ``plan``: a drive plan, a sequence of
 (gait, cycles or seconds), compiled to a timeline.
+
+May import: ``sim``, ``robust``, ``metrics``, ``robot``, ``gait``, ``transfer`` and the
+base (``errors``, ``userfile``); ``motionfile`` only inside ``gaitset.stock_set`` (stock
+``.mtn`` pages); never ``live``, ``cm530``, ``evolve``, ``cli``.
 """
 
 from evogait.steer.gaitset import (

@@ -3,8 +3,8 @@
 A ``GaitSet`` maps each of the six ``ROLES`` (the walking blocks of a stock Robotis
 motion file) to a gait. Three ways to get one:
 
-- ``builtin_set()``: evogait's own, ``fast`` forward and the steering built-ins of
-  issue 21 (``backward``, ``turn-left``, ``turn-right``, ``side-left``, ``side-right``);
+- ``builtin_set()``: evogait's own, ``fast`` forward and the steering built-ins
+  (``backward``, ``turn-left``, ``turn-right``, ``side-left``, ``side-right``);
 - ``stock_set(path)``: the loop pages of a user's stock Type A motion file, imported as
   ``evogait import FILE.mtn --pages A-B`` does (``STOCK_BLOCKS``);
 - ``load_set(spec)``: ``builtin``, ``stock:FILE.mtn``, or a TOML file

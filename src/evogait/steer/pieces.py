@@ -9,7 +9,7 @@ the robot or in a motion file is the switch the simulator checked.
 
 ``sample`` gives a piece's targets on a time grid, in rad; ``to_ticks`` rounds them to
 robot ticks through a calibration and passes them through the safety gate
-(``hardware.plan.check_commands``: finite, whole, within the limits).
+(``transfer.playback.check_commands``: finite, whole, within the limits).
 """
 
 from __future__ import annotations

@@ -5,6 +5,10 @@ Modules: ``plots`` (matplotlib figures), ``video`` (offscreen MP4s), ``report``
 re-simulating its gaits), ``gl`` (headless OpenGL selection), ``viewer`` (interactive
 viewer), ``progress`` and ``deps`` (optional packages). Heavy modules load on first
 use, so importing ``evogait.viz`` is cheap and leaves ``MUJOCO_GL`` alone.
+
+May import: ``evolve`` (run directories, checkpoints, restore), ``sim``, ``robust``,
+``metrics``, ``score``, ``robot``, ``gait`` and the base (``errors``, ``outputs``,
+``atomic``); never ``live``, ``cli``.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The report's robustness section: the run's gaits on randomised physics (issue 11).
+"""The report's robustness section: the run's gaits on randomised physics.
 
 The start gait and every finished stage's best (``best_stage<k>.json``), each at its
 stage's mass on the run's robot, played on N random variants drawn from the run's
