@@ -306,3 +306,18 @@ def test_no_long_modules() -> None:
         if (lines := len(module.path.read_text(encoding="utf-8").splitlines())) > MAX_LINES
     ]
     assert not long, f"{len(long)} module(s) over {MAX_LINES} lines:\n" + "\n".join(sorted(long))
+
+
+def test_the_command_line_imports_no_mujoco_before_it_picks_a_gl_backend():
+    """MuJoCo reads ``MUJOCO_GL`` when it is imported, so ``evogait video`` and ``report``
+    can pick EGL or OSMesa on a machine without a display only if importing the CLI (and
+    the packages every command loads) leaves MuJoCo unimported."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, evogait.cli, evogait.robot, evogait.gait, evogait.evolve.config\n"
+        "print('mujoco' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", out.stderr

@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from evogait.robot.build import build_model
 from evogait.robot.params import RobotParams
 
 if TYPE_CHECKING:
@@ -181,6 +180,8 @@ class RobotSpec:
 
     def build(self, params: RobotParams | None = None) -> mujoco.MjModel:
         """Compiled model of this robot (cached per parameter set; read-only)."""
+        from evogait.robot.build import build_model  # imports mujoco: only when building
+
         return build_model(self._own(params))
 
     def _own(self, params: RobotParams | None) -> RobotParams:
