@@ -10,6 +10,8 @@ import contextlib
 import shutil
 
 import pytest
+from test_pareto import NSGA_RUN as PARETO_RUN
+from test_repertoire_cli import QD_RUN as REPERTOIRE_RUN
 
 from evogait.cli import main
 from evogait.evolve.checkpoint import list_checkpoints
@@ -23,30 +25,9 @@ GA_RUN = {
     "init": {"seconds_per_phase": 0.2},
     "stages": [{"mass_kg": 0.58, "generations": 6}],
 }
-NSGA_RUN = {
-    "name": "front",
-    "strategy": "nsga2",
-    "population_size": 8,
-    "num_cycles": 1,
-    "init": {"seconds_per_phase": 0.2},
-    "nsga2": {"objectives": ["dx", "heading", "energy"]},
-    "stages": [{"mass_kg": 0.58, "generations": 3}],
-}
-QD_RUN = {
-    "name": "qdtiny",
-    "seed": 3,
-    "search": {
-        "strategy": "repertoire",
-        "representation": "oscillator",
-        "population_size": 8,
-        "init": {"gait": "fast"},
-        "oscillator": {"symmetric": False, "drive": [7, 8]},
-        "period": {"evolve": True, "min_s": 0.4, "max_s": 2.0},
-        "repertoire": {"num_emitters": 2, "cells": [8, 6], "seeds": ["ready"]},
-    },
-    "simulation": {"duration_s": 1.0},
-    "stages": [{"mass_kg": 1.7, "generations": 3}],
-}
+# The front and repertoire commands' runs, shortened: those of their own tests.
+NSGA_RUN = PARETO_RUN
+QD_RUN = {**REPERTOIRE_RUN, "simulation": {"duration_s": 1.0}}
 
 
 def _make(tmp_path_factory, name: str, config: dict, stop_after: int | None = None):
