@@ -12,7 +12,7 @@ import shutil
 from pathlib import Path
 
 from evogait.evolve.checkpoint import latest_intact
-from evogait.evolve.config import ADDED_FIELDS, migrate_config
+from evogait.evolve.config import ADDED_FIELDS, OLD_SPEED_CAP, migrate_config
 from evogait.evolve.rundir import TIMING_KEYS, config_sha256, read_config
 from evogait.evolve.runner import run_evolution
 from same_numbers import assert_same_numbers
@@ -31,6 +31,8 @@ def test_an_old_flat_config_reads_with_its_digest_as_written():
     assert cfg.model_dump(mode="json") == migrate_config(raw)
     assert cfg.search.population_size == raw["population_size"]
     assert cfg.evaluation.workers == raw["workers"]
+    # Before [search.period]: a fixed period, and the speed cap of its code, not today's.
+    assert not cfg.search.period.evolve and cfg.search.period.speed_cap == OLD_SPEED_CAP == 300
     _, state = latest_intact(DATA / "legacy_run", sha)  # its checkpoint belongs to it
     assert state["config_sha256"] == sha
 

@@ -17,8 +17,10 @@ import json
 import shutil
 from pathlib import Path
 
+import pytest
+
 from evogait.evolve.checkpoint import find_latest, load_checkpoint
-from evogait.evolve.rundir import TIMING_KEYS, read_config
+from evogait.evolve.rundir import TIMING_KEYS, RunDirError, read_config
 from evogait.evolve.runner import run_evolution
 from same_numbers import assert_same_numbers
 
@@ -36,6 +38,21 @@ def test_the_old_config_reads_as_the_run_it_was():
     assert cfg.search.period.evolve and tuple(cfg.search.repertoire.cells) == (8, 6)
     state = load_checkpoint(find_latest(DATA / "moved_run"))
     assert (state["stage"], state["generation"]) == (0, 1)
+
+
+def test_the_run_keeps_the_speed_cap_it_evolved_with_whatever_the_default(tmp_path):
+    """Its config.json holds ``speed_cap = 300`` (the default of its code); a
+    ``[search.period]`` written without it is refused, never given today's default."""
+    raw = json.loads((DATA / "moved_run" / "config.json").read_text())
+    assert raw["search"]["period"]["speed_cap"] == 300
+    cfg, _ = read_config(DATA / "moved_run")
+    assert cfg.search.period.evolve and cfg.search.period.speed_cap == 300
+    run = tmp_path / "run"
+    shutil.copytree(DATA / "moved_run", run)
+    del raw["search"]["period"]["speed_cap"]
+    (run / "config.json").write_text(json.dumps(raw))
+    with pytest.raises(RunDirError, match=r"no search\.period\.speed_cap"):
+        read_config(run)
 
 
 def test_a_run_of_moved_modules_resumes_to_the_result_the_old_code_finished_with(tmp_path):

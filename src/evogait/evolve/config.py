@@ -179,6 +179,12 @@ OLD_SERVO = "formula"
 OLD_KEEP_START = False
 """``search.keep_start`` of run directories written before it existed: the thesis GA,
 which never evaluated its start gait."""
+OLD_SPEED_CAP = 300
+"""``search.period.speed_cap`` of run directories written before ``[search.period]``: the
+default speed cap of their code (``transfer.calibration.DEFAULT_SPEED_CAP`` was 300). They
+never evolved the period, so it decides nothing; pinned so that their config reads as they
+ran, whatever today's default. (A ``[search.period]`` without ``speed_cap`` is refused by
+``missing_fields``.)"""
 OFF_SECTIONS: dict[str, type[Section]] = {"robust": RobustConfig, "randomise": RandomiseConfig}
 """Sections added after runs were written without them: robust evaluation and its ranges,
 off (trials 0) when absent, as those runs were."""
@@ -236,7 +242,8 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     other strategy's ``[search]`` without ``nsga2`` (before NSGA-II) or ``repertoire``
     (before the repertoire), and an oscillator without ``drive`` drives no more servos
     than its start gait's. One without
-    ``period`` (before the period gene) gets a fixed period and the oscillator defaults,
+    ``period`` (before the period gene) gets a fixed period, the speed cap of its code
+    (``OLD_SPEED_CAP``) and the oscillator defaults,
     which a matrix run never reads; one without ``keep_start`` never evaluated its start
     gait (``OLD_KEEP_START``). A ``[fitness]`` without ``heading`` weighs it 0, and one
     without ``direction`` rewards walking forward; an
@@ -261,11 +268,11 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
         # Runs before CMA-ES: [search.cmaes] decides nothing for the thesis GA.
         out["search"] = search = {**search, "cmaes": CMAESConfig().model_dump(mode="json")}
     if isinstance(search, Mapping) and "period" not in search:
-        # Runs before the period gene played their start gait's period; they were all
-        # matrix runs, which never read [search.oscillator].
+        # Runs before the period gene played their start gait's period (at the speed cap of
+        # their code); they were all matrix runs, which never read [search.oscillator].
         out["search"] = search = {
             **search,
-            "period": PeriodConfig().model_dump(mode="json"),
+            "period": {**PeriodConfig().model_dump(mode="json"), "speed_cap": OLD_SPEED_CAP},
             "oscillator": OscillatorConfig().model_dump(mode="json"),
         }
     if isinstance(search, Mapping) and "nsga2" not in search and search.get("strategy") != "nsga2":
