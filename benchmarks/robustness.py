@@ -217,6 +217,8 @@ def row(
         "dx_p10_m": r["dx_m"]["p10"],
         "heading_kept": kept,
         "heading_kept_frac": kept / r["trials"],
+        "walk_pass_frac": r["walk"]["pass_rate"],
+        "airborne_median": (r["walk"]["airborne_share"] or {}).get("median"),
         "nominal": nominal_distance(gait, base, cycles, law),
         "wall_s": time.perf_counter() - t0,
     }
@@ -224,6 +226,11 @@ def row(
 
 def _num(value: float | None, fmt: str) -> str:
     return "n/a" if value is None else format(value, fmt)
+
+
+def _pct(value: float | None, fmt: str) -> str:
+    """A share as a percentage (the walk check's columns), n/a where not measured."""
+    return "n/a" if value is None else format(value, fmt).rstrip("%")
 
 
 def table(rows: list[dict]) -> str:
@@ -234,11 +241,12 @@ def table(rows: list[dict]) -> str:
     head = (
         f"{'gait':<{width}}  {'ranges':<{rw}}  {'bal':>{bw}}  {'mass':>5}  {'survived':>9}  "
         f"{'survival (95 % CI)':>18}  {'speed med':>9}  {'speed p10':>9}  {'<15 deg':>7}  "
-        f"{'dx med':>7}  {'dx p10':>7}  {'nominal dist':>12}  {'nominal dx':>10}"
+        f"{'dx med':>7}  {'dx p10':>7}  {'walk ok':>7}  {'feet off':>8}  "
+        f"{'nominal dist':>12}  {'nominal dx':>10}"
     )
     units = (
         f"{'':<{width}}  {'':<{rw}}  {'':>{bw}}  {'kg':>5}  {'':>9}  {'':>18}  {'m/s':>9}  "
-        f"{'m/s':>9}  {'':>7}  {'m':>7}  {'m':>7}  {'m':>12}  {'m':>10}"
+        f"{'m/s':>9}  {'':>7}  {'m':>7}  {'m':>7}  {'%':>7}  {'med %':>8}  {'m':>12}  {'m':>10}"
     )
     lines = [head, units]
     for r in rows:
@@ -253,7 +261,8 @@ def table(rows: list[dict]) -> str:
             f"{r['mass_kg']:>5.2f}  {survived:>9}  {rate:>18}  "
             f"{_num(r['speed_median_m_s'], '+.4f'):>9}  {_num(r['speed_p10_m_s'], '+.4f'):>9}  "
             f"{r['heading_kept_frac']:>7.0%}  {_num(r['dx_median_m'], '+.3f'):>7}  "
-            f"{_num(r['dx_p10_m'], '+.3f'):>7}  {_num(n['distance_m'], '.3f'):>12}  "
+            f"{_num(r['dx_p10_m'], '+.3f'):>7}  {_pct(r.get('walk_pass_frac'), '.0%'):>7}  "
+            f"{_pct(r.get('airborne_median'), '.2%'):>8}  {_num(n['distance_m'], '.3f'):>12}  "
             f"{_num(n['dx_m'], '+.3f'):>10}{fell}"
         )
     return "\n".join(lines)

@@ -44,6 +44,12 @@ class FitnessConfig(Section):
     """Weight of the wrap-around jump of the gait in rad."""
     heading: Weight = 0.0
     """Weight of the absolute heading change in degrees (how far the walk turned)."""
+    walk: Weight = 0.0
+    """Weight of the walk check's shortfall (``evogait.walkcheck``: 0 when both feet are
+    unloaded at most 2 % of the time, each swings at least 20 % and the torso stays above
+    80 % of its height; 1.0 for, e.g., both feet off 4 % of the time), in fitness units
+    (m/s with the 'speed' distance, else m) per unit shortfall. Needs the CPU backends'
+    per-step record."""
     direction: Literal[DIRECTIONS] = "forward"  # type: ignore[valid-type]
     """Which way the straightness counts (along the start heading): 'forward' dx - |dy|
     (eq. 4.1), 'backward' -dx - |dy|, 'left' dy - |dx|, 'right' -dy - |dx|."""
@@ -64,7 +70,8 @@ def fitness_of(metrics: dict, continuity_rad: float, w: FitnessConfig) -> float:
     """Weighted fitness (maximised). A numerically unstable rollout gets -inf.
 
     F = D - w_fall * fall_penalty - w_abs * ABS - w_zmp * zmp_error - w_energy * energy
-        - w_cont * cycle_continuity - w_heading * |heading change in deg|, with
+        - w_cont * cycle_continuity - w_heading * |heading change in deg|
+        - w_walk * walk check shortfall, with
         D = dx - |dy| (eq. 4.1; along ``w.direction``, e.g. -dx - |dy| backward) or the
         distance (2.4).
 
@@ -72,15 +79,17 @@ def fitness_of(metrics: dict, continuity_rad: float, w: FitnessConfig) -> float:
     (``metrics['play_s']``: ``[simulation] duration_s``, else cycles x period):
     F = (dx - |dy| - w_fall * fall_penalty - w_abs * ABS - w_energy * energy) / T
         - w_zmp * zmp_error - w_cont * cycle_continuity,
-    in m/s (energy / T: mean mechanical power in W); ZMP error, continuity and heading
-    change are not accumulated over time and stay as they are. T is the time the gait
+    in m/s (energy / T: mean mechanical power in W); ZMP error, continuity, heading
+    change and the walk check's shortfall are not accumulated over time and stay as
+    they are. T is the time the gait
     was to play, not the time to its fall: a gait that lunges and falls at once covers
     its few cm in the whole T, so falling never buys speed, and the fall penalty costs
     penalty_m / T.
 
     Args:
       metrics: ``evogait.metrics.compute_metrics`` of the rollout (with 'play_s' for
-        'speed', which ``score.score`` adds).
+        'speed', and 'walk', the walk check, for a walk weight, which ``score.score``
+        adds).
       continuity_rad: the gait's cycle continuity in rad.
       w: the weights.
 
@@ -98,4 +107,6 @@ def fitness_of(metrics: dict, continuity_rad: float, w: FitnessConfig) -> float:
     f -= w.cycle_continuity * continuity_rad
     if w.heading:  # (a weight of 0 leaves the thesis' fitness bit for bit as it was)
         f -= w.heading * abs(metrics["heading_change_deg"] or 0.0)
+    if w.walk:  # (likewise)
+        f -= w.walk * metrics["walk"]["shortfall"]
     return float(f) if np.isfinite(f) else float("-inf")

@@ -31,6 +31,7 @@ from evogait.robot.build import build_model
 from evogait.sim.rollout import Simulates
 from evogait.sim.scenario import Scenario
 from evogait.sim.trajectory import Trajectory
+from evogait.walkcheck import check_of
 
 CONTINUITY_TIMESTAMPS = 40
 """Default sampling of a gait for its cycle continuity: the thesis' genome columns."""
@@ -72,14 +73,22 @@ def score(
       ``compute_metrics`` plus 'cycle_continuity_rad', 'fitness' (None when not finite)
       and 'sim_steps' (physics steps actually simulated). A timed rollout
       (``Scenario.duration_s``) or the 'speed' fitness adds 'speed_m_s'
-      (``metrics.speed_m_s``) and 'play_s' (``metrics.play_time``); the cycle-based
-      default keeps its keys as they were.
+      (``metrics.speed_m_s``) and 'play_s' (``metrics.play_time``), a walk weight
+      'walk' (``walkcheck.check_of``); the cycle-based default keeps its keys as they
+      were.
     """
     m = compute_metrics(traj, z_fall_m, penalty_m)
     if traj.extra.get("timed") or weights.distance == "speed":
         m["speed_m_s"] = speed_m_s(m)
         m["play_s"] = play_time(traj)
     m["cycle_continuity_rad"] = gait_continuity(gait, num_timestamps)
+    if weights.walk:
+        m["walk"] = check_of(traj, z_fall_m)
+        if m["walk"] is None:
+            raise ValueError(
+                "[fitness] walk needs the walk check's per-step record, which this "
+                "backend does not keep (use threads, processes or ray)"
+            )
     f = fitness_of(m, m["cycle_continuity_rad"], weights)
     m["fitness"] = f if np.isfinite(f) else None
     m["sim_steps"] = int(traj.extra.get("sim_steps", 0))

@@ -265,8 +265,8 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
             "model": {"servo": {}, "body": {}},  # before robot files: the plain robot
             "duration_s": None,  # before timed scenarios: its cycles
         },
-        # before the heading weight and the direction
-        "fitness": {**SECTIONED["fitness"], "heading": 0.0, "direction": "forward"},
+        # before the heading weight, the walk check and the direction
+        "fitness": {**SECTIONED["fitness"], "heading": 0.0, "walk": 0.0, "direction": "forward"},
         "evaluation": {**SECTIONED["evaluation"], "device": None},  # before the warp backend
     } | {name: section().model_dump(mode="json") for name, section in C.OFF_SECTIONS.items()} | {
         "balance": C.OFF_BALANCE.model_dump(mode="json"),  # before the gyro: balance off

@@ -127,6 +127,14 @@ def _format(r: dict) -> str:
             f"  {label:<19} p10 {_num(q['p10'], fmt)}  median {_num(q['median'], fmt)}  "
             f"p90 {_num(q['p90'], fmt)}"
         )
+    walk = r.get("walk") or {}
+    if walk.get("passed") is not None:
+        q = walk["airborne_share"]
+        rows.append(
+            f"  walk check          {walk['passed']}/{r['trials']} pass; both feet off "
+            f"p10 {100 * q['p10']:.2f} %  median {100 * q['median']:.2f} %  "
+            f"p90 {100 * q['p90']:.2f} % of the time (bar: 2 %)"
+        )
     if "balance" in r:
         b = r["balance"]
         rows.append(

@@ -219,6 +219,7 @@ def simulate(
     from evogait.sim.config import MAX_SIMULATED_S
     from evogait.sim.rollout import Simulator
     from evogait.sim.scenario import Scenario
+    from evogait.walkcheck import check_of
 
     params = robot_params(mass, preset_name, robot, servo)
     options(cycles=cycles, moving_speed=moving_speed, duration=duration)
@@ -245,6 +246,7 @@ def simulate(
     result = {k: v for k, v in scored.metrics.items() if k not in ("fitness", "sim_steps")}
     result["gait"] = gait_spec
     result["period_s"] = float(gait.period_s)
+    result["walk"] = check_of(traj, scored.z_fall_m)  # at every physics step
     if balance.enabled:
         result["balance"] = {**balance.model_dump(mode="json"), **traj.extra["balance"]}
     if as_json:
@@ -445,6 +447,10 @@ def _format_metrics(r: dict) -> str:
             f"filter {b['filter']:g}, limit {b['limit_ticks']} ticks; largest offset "
             f"{b['max_offset_ticks']} ticks"
         )
+    if r.get("walk") is not None:
+        from evogait.walkcheck import describe
+
+        rows.append(f"  {describe(r['walk'])}")
     if r["unstable"]:
         rows.append(f"  WARNING: {r['error']}")
     return "\n".join(rows)

@@ -107,6 +107,11 @@ class RunConfig(Section):
     @model_validator(mode="after")
     def _check(self) -> RunConfig:
         self._check_balance()
+        if self.fitness.walk and self.evaluation.backend == "warp":
+            raise ValueError(
+                "fitness.walk: the walk check is measured at every physics step, which the "
+                "warp backend does not record; use threads, processes or ray"
+            )
         robust_only = [o for o in self.search.nsga2.objectives if o in ROBUST_ONLY]
         if self.search.strategy == "nsga2" and robust_only and not self.robust.trials:
             raise ValueError(
@@ -185,6 +190,12 @@ default speed cap of their code (``transfer.calibration.DEFAULT_SPEED_CAP`` was 
 never evolved the period, so it decides nothing; pinned so that their config reads as they
 ran, whatever today's default. (A ``[search.period]`` without ``speed_cap`` is refused by
 ``missing_fields``.)"""
+OLD_SPEED_CAP = 300
+"""``search.period.speed_cap`` of run directories written before ``[search.period]``: the
+default speed cap of their code (``transfer.calibration.DEFAULT_SPEED_CAP`` was 300). They
+never evolved the period, so it decides nothing; pinned so that their config reads as they
+ran, whatever today's default. (A ``[search.period]`` without ``speed_cap`` is refused by
+``missing_fields``.)"""
 OFF_SECTIONS: dict[str, type[Section]] = {"robust": RobustConfig, "randomise": RandomiseConfig}
 """Sections added after runs were written without them: robust evaluation and its ranges,
 off (trials 0) when absent, as those runs were."""
@@ -245,8 +256,8 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     ``period`` (before the period gene) gets a fixed period, the speed cap of its code
     (``OLD_SPEED_CAP``) and the oscillator defaults,
     which a matrix run never reads; one without ``keep_start`` never evaluated its start
-    gait (``OLD_KEEP_START``). A ``[fitness]`` without ``heading`` weighs it 0, and one
-    without ``direction`` rewards walking forward; an
+    gait (``OLD_KEEP_START``). A ``[fitness]`` without ``heading`` or ``walk`` weighs them 0,
+    and one without ``direction`` rewards walking forward; an
     ``[evaluation]`` without ``device`` (before the warp backend) gets none, and a
     config without ``balance`` (before the gyro) gets it off (``OFF_BALANCE``), and one
     without ``logging`` logs to ``metrics.jsonl`` only (``OFF_LOGGING``).
@@ -299,6 +310,9 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     if isinstance(fit, Mapping) and "heading" not in fit:
         # Runs before the heading weight did not weigh the heading.
         out["fitness"] = fit = {**fit, "heading": 0.0}
+    if isinstance(fit, Mapping) and "walk" not in fit:
+        # Runs before the walk check did not weigh it.
+        out["fitness"] = fit = {**fit, "walk": 0.0}
     if isinstance(fit, Mapping) and "direction" not in fit:
         # Runs before the direction rewarded walking forward.
         out["fitness"] = {**fit, "direction": "forward"}

@@ -29,10 +29,11 @@ from evogait.robot.params import RobotParams
 from evogait.robust.config import PARAMETERS, RandomiseConfig
 from evogait.robust.sampler import apply, draws, nominal
 from evogait.robust.stats import quantiles, wilson_interval
-from evogait.score import score_batch, simulate_and_score
+from evogait.score import Scored, score_batch, simulate_and_score
 from evogait.sim.config import MAX_CYCLES, MAX_SIMULATED_S
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
+from evogait.walkcheck import check_of
 
 MAX_TRIALS = 10_000
 """Most random variants one test plays."""
@@ -60,16 +61,35 @@ def outcome(
             from evogait.balance.loop import run_balanced
 
             (scored,) = score_batch(run_balanced(sim, [gait], sc, balance), [gait], sc)
-    return _outcome_of(scored.metrics)
+    return _outcome_of(scored)
 
 
-def _outcome_of(m: dict[str, Any]) -> dict[str, Any]:
+def _outcome_of(scored: Scored) -> dict[str, Any]:
+    m = scored.metrics
+    walk = check_of(scored.traj, scored.z_fall_m)  # None on warp: no per-step record
     return {
         "survived": not (m["fell"] or m["unstable"]),
         "dx_m": m["dx_m"],
         "speed_m_s": speed_m_s(m),
         "heading_change_deg": m["heading_change_deg"],
         "time_s": walked_time(m),
+        "airborne_share": None if walk is None else walk["airborne_share"],
+        "walk_passes": None if walk is None else walk["passes"],
+    }
+
+
+def _walk_summary(nominal_out: dict[str, Any], trial_out: list[dict[str, Any]]) -> dict:
+    """The walk check over the trials: how many pass, the share of time both feet are
+    off the floor (p10/median/p90), and the nominal rollout's verdict; None without a
+    per-step record (warp)."""
+    if nominal_out["walk_passes"] is None:
+        return {"passed": None, "pass_rate": None, "airborne_share": None, "nominal": None}
+    passed = sum(bool(o["walk_passes"]) for o in trial_out)
+    return {
+        "passed": passed,
+        "pass_rate": passed / len(trial_out),
+        "airborne_share": quantiles([o["airborne_share"] for o in trial_out]),
+        "nominal": {k: nominal_out[k] for k in ("airborne_share", "walk_passes")},
     }
 
 
@@ -137,7 +157,10 @@ def robustness(
     Returns:
       A JSON-ready dict: 'trials', 'survived', 'success_rate', 'success_ci95' (Wilson),
       'dx_m', 'speed_m_s' and 'heading_change_deg' (each p10/median/p90), 'nominal'
-      (the rollout on ``base``), 'ranges', 'sensitivity' (per parameter: 'values',
+      (the rollout on ``base``), 'walk' (the walk check, ``evogait.walkcheck``, over the
+      trials: 'passed', 'pass_rate', 'airborne_share' p10/median/p90, the nominal
+      rollout's; None values on warp, which keeps no per-step record), 'ranges',
+      'sensitivity' (per parameter: 'values',
       'fell', 'dx_m', 'falls_below', 'falls_above': the first value either side of the
       nominal one at which the gait falls, or None) and 'per_trial' (values + outcome);
       with balance on, 'balance' (its settings).
@@ -202,6 +225,7 @@ def robustness(
         "success_ci95": list(wilson_interval(survived, trials)),
         **{key: quantiles([o[key] for o in trial_out]) for key in _QUANTILE_KEYS},
         "nominal": nominal_out,
+        "walk": _walk_summary(nominal_out, trial_out),
         "ranges": ranges.model_dump(mode="json"),
         "sensitivity": sensitivity,
         "per_trial": [{**v, **o} for v, o in zip(trial_values, trial_out, strict=True)],
@@ -251,7 +275,7 @@ def _run_warp(
     out = []
     for robot, (traj,) in zip(robots, trajs, strict=True):
         (scored,) = score_batch([traj], [gait], replace(sc, robot=robot))
-        out.append(_outcome_of(scored.metrics))
+        out.append(_outcome_of(scored))
     if progress_fn is not None:
         progress_fn(len(jobs), len(jobs), jobs[-1][0])
     return out

@@ -267,6 +267,8 @@ def _simulate(
         for i, g in enumerate(gaits)
     ]
     records: list[list[np.ndarray]] = [[] for _ in range(nb)]
+    step_feet: list[list[np.ndarray]] = [[] for _ in range(nb)]  # the walk check's record
+    step_height: list[list[np.ndarray]] = [[] for _ in range(nb)]
     targets: list[list[np.ndarray]] = [[] for _ in range(nb)]
     active = np.ones(nb, dtype=bool)
     unstable = np.zeros(nb, dtype=bool)
@@ -301,6 +303,11 @@ def _simulate(
             rec = keep & (steps >= settle_steps) & ((steps - settle_steps) % every == 0)
             rec[min(ok_rows, flew) :] = False
             records[i].append(sensordata[row][rec])
+            played = keep & (steps >= settle_steps)
+            played[min(ok_rows, flew) :] = False
+            feet, height = layout.step_record(sensordata[row][played])
+            step_feet[i].append(feet)
+            step_height[i].append(height)
             targets[i].append(goal[row][rec])
             if ok_rows < n:  # diverged (it may have flown on the way: same verdict)
                 unstable[i], errors[i], active[i] = True, "unstable physics", False
@@ -337,6 +344,7 @@ def _simulate(
             every * dt,
             int(sim_steps[i]),
             float(gait_steps[i] * dt),
+            (np.concatenate(step_feet[i]), np.concatenate(step_height[i]), dt),
         )
         for i in range(nb)
     ]

@@ -60,6 +60,12 @@ class SensorLayout:
         self.qvel = block("vel")
         self.force = block("frc")
 
+    def step_record(self, sd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(vertical force on each foot (n, 2) in N, height of P (n,) in m) of ``sd``
+        rows, float32: the walk check's per-step record (``evogait.walkcheck``)."""
+        foot_z = np.stack([sd[:, s.start + 3] for s in self.feet], axis=1)  # (found, fx, fy, fz)
+        return foot_z.astype(np.float32), sd[:, self.p_pos.start + 2].astype(np.float32)
+
     def cols(self, name: str) -> slice:
         """The columns of the model's sensor ``name``.
 
@@ -93,6 +99,7 @@ def trajectory_from_samples(
     record_dt: float,
     sim_steps: int,
     play_s: float,
+    steps: tuple[np.ndarray, np.ndarray, float] | None = None,
 ) -> Trajectory:
     """The ``Trajectory`` of one rollout's recorded ``sensordata`` rows.
 
@@ -107,6 +114,7 @@ def trajectory_from_samples(
       record_dt: time between samples in s.
       sim_steps: physics steps the rollout took.
       play_s: the gait time the rollout was to cover (cycles x period, or duration_s).
+      steps: the per-step record (foot_z (M, 2), height (M,), dt), or None.
 
     Returns:
       The trajectory, its servo torque including the back-EMF term.
@@ -135,4 +143,9 @@ def trajectory_from_samples(
         unstable=unstable,
         error=error,
         extra={"sim_steps": sim_steps, "play_s": play_s, "timed": sc.duration_s is not None},
+        **(
+            {}
+            if steps is None
+            else {"step_foot_z": steps[0], "step_height": steps[1], "step_dt_s": steps[2]}
+        ),
     )

@@ -35,6 +35,11 @@ class Trajectory:
       unstable: True when the physics went numerically unstable (the rest is then
         truncated at the last good sample).
       error: short tag saying what went wrong, or None.
+      step_foot_z: (M, 2) vertical ground force on each foot in N at every physics step
+        from gait time 0 (float32; the walk check's record, ``evogait.walkcheck``), or
+        None where the rollout keeps no per-step record (Warp, the Gymnasium env).
+      step_height: (M,) height of P in m at the same steps (float32), or None.
+      step_dt_s: time between those steps in s (the physics step).
     """
 
     time_s: np.ndarray
@@ -54,6 +59,9 @@ class Trajectory:
     unstable: bool = False
     error: str | None = None
     extra: dict = field(default_factory=dict)
+    step_foot_z: np.ndarray | None = None
+    step_height: np.ndarray | None = None
+    step_dt_s: float = 0.0
 
     @property
     def num_samples(self) -> int:

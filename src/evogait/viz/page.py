@@ -18,6 +18,7 @@ from evogait.atomic import atomic_write_text
 from evogait.outputs import OutputExistsError, check_output
 from evogait.viz import plots
 from evogait.viz.rundata import GaitResult
+from evogait.walkcheck import check_of
 
 ProgressFn = Callable[[str, int, int], None]
 """progress_fn(task, done, total)."""
@@ -32,6 +33,8 @@ TABLE_COLUMNS = (
     ("zmp_error_m", "ZMP error (mm)", "mm"),
     ("energy_j", "energy (J)", "{:.2f}"),
     ("heading_change_deg", "heading change (deg)", "{:+.1f}"),
+    ("airborne_share", "both feet off (% of the time)", "pct"),
+    ("walk_check", "walk check", None),
     ("fitness", "fitness (m)", "{:+.3f}"),
     ("logged_fitness", "fitness logged by the run (m)", "{:+.3f}"),
 )
@@ -55,6 +58,8 @@ def format_cell(key: str, metrics: dict) -> str:
     fmt = dict((k, f) for k, _, f in TABLE_COLUMNS)[key]
     if fmt == "mm":
         return f"{value * 1000:.1f}"
+    if fmt == "pct":
+        return f"{value * 100:.2f}"
     return str(value) if fmt is None else fmt.format(value)
 
 
@@ -62,6 +67,11 @@ def table_row(r: GaitResult) -> dict:
     """A table row: label, kind, mass, where the gait came from, metrics incl. logged fitness."""
     e = r.entry
     logged = {"logged_fitness": (e.logged or {}).get("fitness")}
+    walk = check_of(r.traj, r.z_fall_m)  # at every physics step (evogait.walkcheck)
+    checked = {}
+    if walk is not None:
+        verdict = "passes" if walk["passes"] else "fails: " + ", ".join(walk["failed"])
+        checked = {"airborne_share": walk["airborne_share"], "walk_check": verdict}
     return {
         "label": e.label,
         "kind": e.kind,
@@ -69,7 +79,7 @@ def table_row(r: GaitResult) -> dict:
         "stage": e.stage,
         "generation": e.generation,
         "source": e.source,
-        "metrics": {**r.metrics, **logged},
+        "metrics": {**r.metrics, **checked, **logged},
         "logged": e.logged,
     }
 
