@@ -75,7 +75,7 @@ def walk_check(foot_z: np.ndarray, height: np.ndarray, dt: float) -> dict[str, A
         raise ValueError(f"dt must be a positive time step, got {dt}")
     m = foot_z.shape[0]
     if m == 0:
-        return _verdict(1.0, 0, 0.0, 0.0, [1.0, 1.0], 0.0, 0, dt)
+        return _verdict(1.0, 0, 0.0, 0.0, [0.0, 0.0], 0.0, 0, dt)
     unloaded = ~(foot_z >= UNLOADED_N)  # NaN counts as unloaded
     both = unloaded.all(axis=1)
     runs = _runs(both)
