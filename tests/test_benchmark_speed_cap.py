@@ -1,8 +1,9 @@
 """benchmarks/speed_cap.py: a gait played faster, the joint speed it needs, against the cap.
 
 A tiny run: the period scales by each factor, the peak joint speed by its inverse (the
-same table), the units follow from 0.111 rpm a unit, the cap column from 300 units, and
-the rollout is the simulator's own (a faster `fast` goes further in the same time).
+same table), the units follow from 0.111 rpm a unit, the cap column from the default speed
+cap (``DEFAULT_SPEED_CAP``), and the rollout is the simulator's own (a faster `fast` goes
+further in the same time).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import sys
 from pathlib import Path
 
 from evogait.gait import load_gait
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks/speed_cap.py"
@@ -34,7 +36,7 @@ def test_periods_peaks_units_and_cap():
     unit = 0.111 * 2 * math.pi / 60
     for r in (one, half):
         assert math.isclose(r["peak_units"], r["peak_rad_s"] / unit, rel_tol=1e-12)
-        assert r["within_cap"] == (r["peak_units"] <= 300)
+        assert r["within_cap"] == (r["peak_units"] <= DEFAULT_SPEED_CAP)
     assert one["within_cap"] and not half["within_cap"]  # fast: 260 units; twice: 520
     assert "survived" not in one  # no --trials: the nominal robot only
 

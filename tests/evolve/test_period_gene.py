@@ -15,6 +15,7 @@ from evogait.evolve.tick_genome import gait_of
 from evogait.evolve.timebase import TimeBase, followable_period_s, servo_speed_rad_s
 from evogait.gait import MatrixGait, SinusoidGait, load_gait_file, original_gait
 from evogait.robot.params import ServoParams
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP
 
 
 def test_the_gene_maps_log_uniformly_onto_the_period_range():
@@ -69,10 +70,11 @@ def test_period_config_checks_and_the_run_time_base():
     cfg = parse_config({**TINY, "search": {"period": {"evolve": True, "min_s": 0.5}}})
     tb = run_timebase(cfg)
     assert (tb.min_s, tb.max_s) == (0.5, 12.0)
-    # The default speed cap, 300 moving-speed units, is below the AX-12's top speed.
-    # less one tick per 23 ms step of headroom for whole-tick goals.
+    # The default speed cap (the calibration's, in moving-speed units) is below the AX-12's
+    # top speed, less one tick per 23 ms step of headroom for whole-tick goals.
+    assert cfg.search.period.speed_cap == DEFAULT_SPEED_CAP
     headroom = units.RAD_PER_TICK / 0.023
-    assert tb.speed_rad_s == pytest.approx(300 * 0.111 * 2 * np.pi / 60 - headroom)
+    assert tb.speed_rad_s == pytest.approx(DEFAULT_SPEED_CAP * 0.111 * 2 * np.pi / 60 - headroom)
     assert tb.speed_rad_s < servo_speed_rad_s(ServoParams())
     fast = parse_config({**TINY, "search": {"period": {"evolve": True, "speed_cap": 1023}}})
     top = servo_speed_rad_s(ServoParams()) - headroom

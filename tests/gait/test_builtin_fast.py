@@ -70,7 +70,7 @@ def test_it_walks_10_cm_s_straight_for_30_s_on_the_nominal_heavy_robot(walked):
 def test_every_hardware_path_takes_it_within_the_default_speed_cap(tmp_path):
     plan = make_plan(load_gait("fast"), Calibration())
     check_plan(plan)
-    assert speed_shortfall(plan) is None  # evolved within [search.period] speed_cap = 300
+    assert speed_shortfall(plan) is None  # evolved within the speed cap it ran with, 300
     runner = CliRunner()
     for fmt, out in (("mtn", "f.mtn"), ("cm530-c", "fw")):
         res = runner.invoke(cli, ["export", "fast", "--format", fmt, "--out", str(tmp_path / out)])

@@ -10,11 +10,11 @@ import numpy as np
 
 from evogait.gait import MatrixGait
 from evogait.robot.bioloid_a.constants import GAIT_IDS, READY_POSE_TICKS
-from evogait.transfer.calibration import Calibration
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP, Calibration
 
 PRESENT = {i: 512 + (i % 5) * 20 - 40 for i in range(1, 19)}
 """A limp robot's pose: the emulated servos' present positions."""
-CAP = 300
+CAP = DEFAULT_SPEED_CAP
 """The default calibration's speed cap."""
 LATENCY = ("--latency-ms", "100")
 """Give a busy CI machine 202 ms instead of 34 ms to answer a status packet."""
@@ -34,11 +34,11 @@ def small_gait(
 
 def check_every_command_was_safe(emu, cal: Calibration | None = None) -> None:  # noqa: ANN001
     """Every SYNC WRITE the emulated bus saw addressed all 18 servos, inside the limits,
-    at speeds 1..CAP."""
+    at speeds 1..its speed cap (the default calibration's: CAP)."""
     cal = cal or Calibration()
     for sync in emu.syncs():
         assert sorted(sync) == list(range(1, 19))
         for servo_id, (goal, speed) in sync.items():
             low, high = cal.limits_of(servo_id)
             assert low <= goal <= high, (servo_id, goal)
-            assert 1 <= speed <= CAP, (servo_id, speed)
+            assert 1 <= speed <= cal.speed_cap, (servo_id, speed)

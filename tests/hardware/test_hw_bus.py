@@ -86,9 +86,9 @@ def test_play_hold_keeps_torque_and_speed_option_is_capped(tmp_path, gait_file):
     assert set(torque.values()) == {1}
     assert all(speed == 120 for s in syncs[1:] for _, speed in s.values())
     with AX12Bus(tmp_path, positions=PRESENT) as emu:
-        result = _play(emu.path, gait_file, "--speed", "400")
+        result = _play(emu.path, gait_file, "--speed", str(CAP + 1))
         assert not emu.received
-    assert result.exit_code == 2 and "exceeds the speed cap 300" in result.output
+    assert result.exit_code == 2 and f"exceeds the speed cap {CAP}" in result.output
 
 
 def test_play_refuses_when_a_servo_does_not_answer(tmp_path, gait_file):

@@ -11,6 +11,7 @@ from evogait.gait import MatrixGait
 from evogait.outputs import OutputExistsError
 from evogait.robot.bioloid_a.constants import ZERO_TICKS
 from evogait.transfer.calibration import (
+    DEFAULT_SPEED_CAP,
     Calibration,
     calibration_from_reference_pose,
     default_limits,
@@ -113,7 +114,7 @@ def test_plan_samples_all_18_servos_in_robot_ticks(gait):
     assert plan.ticks.shape == (10, 18) and plan.delays_ms.tolist() == [25] * 10
     expected = np.floor(rad_to_ticks(gait.joint_targets(plan.times_s)) + 0.5)
     assert (plan.ticks == expected).all()
-    assert plan.speed == 300 and plan.num_clamped == 0
+    assert plan.speed == DEFAULT_SPEED_CAP and plan.num_clamped == 0
 
 
 def test_a_gait_outside_the_limits_is_refused_naming_servo_and_time():
@@ -132,8 +133,8 @@ def test_a_gait_outside_the_limits_is_refused_naming_servo_and_time():
 def test_speed_must_be_within_1_and_the_cap(gait):
     with pytest.raises(HardwareError, match="at least 1"):
         make_plan(gait, Calibration(), speed=0)
-    with pytest.raises(HardwareError, match="exceeds the speed cap 300"):
-        make_plan(gait, Calibration(), speed=301)
+    with pytest.raises(HardwareError, match=f"exceeds the speed cap {DEFAULT_SPEED_CAP}"):
+        make_plan(gait, Calibration(), speed=DEFAULT_SPEED_CAP + 1)
     assert make_plan(gait, Calibration(), speed=120).speed == 120
 
 

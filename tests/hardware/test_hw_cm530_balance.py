@@ -54,7 +54,10 @@ WRAP = "-Wl,--wrap=mDelay,--wrap=board_start_pressed,--wrap=dxl_get_result"
 needs_cc = pytest.mark.skipif(HOST_CC is None, reason="no host C compiler (cc)")
 
 # sha256 (first 16 hex digits) of every file exported before the gyro balance existed
-# (commit 18a3342): `fast` with the default calibration, and the builtin steering set.
+# (commit 18a3342): `fast` with the default calibration of then (THEN), and the builtin
+# steering set.
+THEN = Calibration(speed_cap=300)
+"""The default calibration of 18a3342 (speed cap 300), pinned: today's default may differ."""
 TODAY_GAIT = {
     "Makefile": "0896fe9e8cbbd72f", "README.md": "71a4c75d9fff7c0f",
     "board.h": "27a923bb65ff3274", "board_cm530.c": "7f7750bf8636317e",
@@ -123,19 +126,21 @@ def build_steer(folder: Path, exe: Path) -> Path:
 
 # ------------------------------------------------------------------ the exported files
 def test_balance_off_is_todays_program_byte_for_byte(tmp_path):
-    plan = make_plan(load_gait("fast"), Calibration())
+    plan = make_plan(load_gait("fast"), THEN)
     for balance in (None, BalanceConfig(), BalanceConfig(knee=3.0, limit_ticks=7)):
         assert digests(cm530_project_files(plan, "fast", balance)) == TODAY_GAIT
-    tables = steer_tables(builtin_set(), Calibration())
+    tables = steer_tables(builtin_set(), THEN)
     assert digests(cm530_set_project_files(tables)) == TODAY_STEER
     assert digests(cm530_set_project_files(tables, BalanceConfig())) == TODAY_STEER
-    # the command line: no --balance, --balance off, a gait file whose meta.balance is off
+    # the command line (today's default calibration): no --balance, --balance off, a gait
+    # file whose meta.balance is off: the program without balance
+    plain = digests(cm530_project_files(make_plan(load_gait("fast"), Calibration()), "fast"))
     path = tmp_path / "fast.json"
     save_gait(load_gait("fast"), path, meta={"balance": {"enabled": False, "knee": 2.0}})
     for k, args in enumerate([["fast"], ["fast", "--balance", "off"], [str(path)]]):
         out = tmp_path / f"fw{k}"
         assert main(["export", *args, "--format", "cm530-c", "--out", str(out)]) == 0
-        assert digests({p.name: p.read_text() for p in out.iterdir()}) == TODAY_GAIT, k
+        assert digests({p.name: p.read_text() for p in out.iterdir()}) == plain, k
 
 
 def test_balance_on_adds_the_law_files_and_lines_and_its_constants():

@@ -33,13 +33,13 @@ from evogait.robot.bioloid_a.constants import READY_POSE_TICKS
 from evogait.steer.gaitset import ROLES, builtin_set, load_set
 from evogait.steer.pieces import PIECES, sample, set_pieces, to_ticks
 from evogait.steer.timeline import mean_pose, ramp_duration, speed_cap_rad_s
-from evogait.transfer.calibration import Calibration
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP, Calibration
 from evogait.transfer.errors import HardwareError, LimitError
 from evogait.transfer.playback import RAMP_SETTLE_MS, ramp_duration_ms, ramp_speeds
 
 STEER = Path(str(steer_folder()))
 STOCK = Path(__file__).parents[1] / "data" / "stock_typea" / "typea_loops.mtn"
-CAP = 300
+CAP = DEFAULT_SPEED_CAP
 U, D, L, R = 1, 2, 4, 8
 WRAP = "-Wl,--wrap=mDelay,--wrap=board_start_pressed,--wrap=dxl_get_result"
 needs_cc = pytest.mark.skipif(HOST_CC is None, reason="no host C compiler (cc)")
@@ -63,7 +63,7 @@ def folder(tmp_path_factory, gaits):
     )  # fmt: skip
     assert summary == (
         "steering set builtin, 843 rows (forward 110, backward 152, turn-left 131, turn-right "
-        "140, side-left 155, side-right 155), 32296 bytes of tables in flash, moving speed 300; "
+        f"140, side-left 155, side-right 155), 32296 bytes of tables in flash, moving speed {CAP}; "
         f"see {out}/README.md"
     )
     return out
@@ -173,9 +173,15 @@ def test_speed_and_step_options_and_bad_input(gaits):
     assert (tables.piece("backward", "loop")[0] == to_ticks(targets, Calibration(), times)).all()
     stock = steer_tables(load_set(f"stock:{STOCK}"), Calibration())
     assert stock.rows.tolist() == [[13, 35, 35, 35, 13]] * 6  # a 0.830 s cycle: 34.6 rows -> 35
-    assert stock.shortfall().startswith("forward: servo 12 (l_hip_pitch) needs moving speed 345")
-    with pytest.raises(HardwareError, match="exceeds the speed cap 300"):
-        steer_tables(gaits, Calibration(), speed=301)
+    # the stock loops ask up to 345 units: a cap of 344 lags, 345 keeps up
+    for cap, lags in ((300, True), (344, True), (345, False)):
+        stock = steer_tables(load_set(f"stock:{STOCK}"), Calibration(speed_cap=cap))
+        shortfall = stock.shortfall()
+        assert (shortfall is not None) == lags, (cap, shortfall)
+        if lags:
+            assert shortfall.startswith("forward: servo 12 (l_hip_pitch) needs moving speed 345")
+    with pytest.raises(HardwareError, match=f"exceeds the speed cap {CAP}"):
+        steer_tables(gaits, Calibration(), speed=CAP + 1)
     with pytest.raises(HardwareError, match="at least 1 ms"):
         steer_tables(gaits, Calibration(), step_ms=0.5)
     with pytest.raises(HardwareError, match="at most 8192: raise `step_ms`"):
@@ -285,7 +291,7 @@ def test_button_map_and_project_files(tmp_path, folder, tables):
     assert set(BUTTON_ROLES.values()) == set(ROLES)
     header = (folder / "steer_table.h").read_text()
     assert "STEER_BUTTON_ROLE[16] = {255, 0, 1, 255, 2, 2, 4, 255, 3, 3, 5, 255, 255," in header
-    assert "#define STEER_NUM_ROWS 843" in header and "#define STEER_SPEED 300" in header
+    assert "#define STEER_NUM_ROWS 843" in header and f"#define STEER_SPEED {CAP}" in header
     assert sorted(p.name for p in folder.iterdir()) == sorted(PROJECT_FILES)
     for name in SHARED_FILES:  # the gait project's board files, byte for byte
         assert (folder / name).read_bytes() == (Path(str(source_folder())) / name).read_bytes()

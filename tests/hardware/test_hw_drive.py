@@ -238,7 +238,7 @@ def test_the_builtin_set_at_a_lower_speed_plans_and_sends_at_that_speed(tmp_path
     goals, speeds, _ = sent(emu)
     expected = expected_rows(gaits, played, step_ms, speed)
     assert (goals[1:] == expected).all() and (speeds[1:] == speed).all()
-    # the ramps plan for 200, not the cap: the entry ramp is longer than at 300
+    # the ramps plan for 200, not the cap: the entry ramp is longer than at the cap
     slow = set_pieces(gaits, speed_cap_rad_s(speed))["side-right"].entry.duration_s
     fast = set_pieces(gaits, speed_cap_rad_s(CAP))["side-right"].entry.duration_s
     assert slow > fast or slow == 0.3  # MIN_RAMP_S
@@ -249,7 +249,12 @@ def test_the_builtin_set_at_a_lower_speed_plans_and_sends_at_that_speed(tmp_path
 def test_refusals_send_nothing(tmp_path):
     bad = quick_set().gaits | {"turn-right": small_gait(amplitude=400.0)}
     cases = [
-        (builtin_set(), {"speed": 301}, HardwareError, "`speed` 301 exceeds the speed cap 300"),
+        (
+            builtin_set(),
+            {"speed": CAP + 1},
+            HardwareError,
+            f"`speed` {CAP + 1} exceeds the speed cap {CAP}",
+        ),
         (builtin_set(), {"speed": 0}, HardwareError, "`speed` must be at least 1"),
         (builtin_set(), {"step_ms": 0.5}, HardwareError, "`step_ms` must be a number of ms"),
         (GaitSet(bad, dict.fromkeys(ROLES, "t")), {}, LimitError, "turn-right "),

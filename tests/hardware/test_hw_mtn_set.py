@@ -24,7 +24,12 @@ from evogait.motionfile.dropin import (
 from evogait.motionfile.read import read_motion
 from evogait.motionfile.to_gait import sample_keyframes
 from evogait.steer import ROLES, STOCK_BLOCKS, builtin_set
-from evogait.transfer.calibration import load_calibration
+from evogait.transfer.calibration import (
+    DEFAULT_SPEED_CAP,
+    Calibration,
+    load_calibration,
+    save_calibration,
+)
 from evogait.units import rad_to_ticks
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "stock_typea"
@@ -109,7 +114,7 @@ def test_written_blocks_keep_the_stock_links_and_chain(written):
         for end in (first + 9, first + 11):  # E_L and E_R end exactly in page 31's pose
             assert np.array_equal(new.pages[end - 1].poses[-1][slots], ready)
     # every move, into each page from each page linking to it and from page 31 into the
-    # start pages, within the speed cap 300 (units of 0.111 rpm; hand-computed)
+    # start pages, within the default speed cap (units of 0.111 rpm; hand-computed)
     into = {n: {31} if (n - 32) % 12 in (0, 2) else set() for n in WRITTEN}
     for n in WRITTEN:
         for target in (new.pages[n - 1].next_page, new.pages[n - 1].exit_page):
@@ -122,7 +127,7 @@ def test_written_blocks_keep_the_stock_links_and_chain(written):
         for source in into[n]:
             rows = np.vstack([new.pages[source - 1].poses[-1:], page.poses])[:, slots]
             worst = max(worst, np.abs(np.diff(rows, axis=0)).max() / step / unit)
-    assert 100 < worst <= 300, worst
+    assert 100 < worst <= DEFAULT_SPEED_CAP, worst
 
 
 @pytest.mark.parametrize("role", ROLES)
@@ -143,10 +148,12 @@ def test_each_loop_imports_back_to_the_sets_gait(written, tmp_path, capsys, role
     assert set(back.motor_ids) <= set(gait.motor_ids)
 
 
-def test_a_stock_set_writes_the_stock_loop_pages_back_byte_for_byte(tmp_path, capsys):
+@pytest.mark.parametrize("cap", [300, 341, 342])
+def test_a_stock_set_writes_the_stock_loop_pages_back_byte_for_byte(tmp_path, capsys, cap):
+    calibration = save_calibration(Calibration(speed_cap=cap), tmp_path / "cal.json")
     out = tmp_path / "stock.mtn"
     code = main(["export", "--format", "mtn-set", "--base", str(BASE), "--out", str(out),
-                 "--set", f"stock:{BASE}"])  # fmt: skip
+                 "--set", f"stock:{BASE}", "--calibration", str(calibration)])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 0, err
     old, new = _spans(BASE.read_bytes()), _spans(out.read_bytes())
@@ -154,9 +161,13 @@ def test_a_stock_set_writes_the_stock_loop_pages_back_byte_for_byte(tmp_path, ca
         first, last = STOCK_BLOCKS[role].loop
         for n in range(first, last + 1):
             assert new[n] == old[n], n  # keyframes, rate 2.7, compliance, links, name
-    # the stock loops are faster than the default speed cap: said in one warning line
+    # their keyframes ask up to 342 units: a lower speed cap is said in one warning line
+    if cap >= 342:
+        assert err == ""
+        return
     (line,) = err.strip().splitlines()
-    assert line.startswith("evogait: warning: page 36: servo 14") and "speed cap is 300" in line
+    assert line.startswith("evogait: warning: page 36: servo 14 (l_knee) needs moving speed 342")
+    assert f"speed cap is {cap}" in line and "will lag" in line
 
 
 VARIANTS = {

@@ -26,7 +26,7 @@ from evogait.live.bus import Bus
 from evogait.live.play import play_gait
 from evogait.motionfile.write import motion_export
 from evogait.robot.bioloid_a.constants import ZERO_TICKS
-from evogait.transfer.calibration import Calibration
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP, Calibration
 from evogait.transfer.errors import HardwareError, LimitError
 from evogait.transfer.playback import GaitPlan, check_commands, make_plan
 
@@ -146,9 +146,9 @@ BAD_PLANS = {
     "speed 0": (
         {"speed": 0},
         "servo 1 (r_shoulder_pitch) moving speed 0 at t = 0.000 s (phase 0.000, step 0 of 10) "
-        "is outside 1..300",
+        f"is outside 1..{DEFAULT_SPEED_CAP}",
     ),
-    "speed 301": ({"speed": 301}, "moving speed 301"),
+    "speed cap + 1": ({"speed": DEFAULT_SPEED_CAP + 1}, f"moving speed {DEFAULT_SPEED_CAP + 1}"),
 }
 
 
@@ -174,7 +174,7 @@ def test_cm530_writer_and_player_refuse_a_hand_made_plan(tmp_path, name):
         (2000, 50, "servo 6 (l_elbow) leaves its limits at t = 1.250 s: 2000 ticks"),
         (500, 0, "moving speed 0"),
         (500, float("nan"), "moving speed nan"),
-        (500, 1024, "outside 1..300"),
+        (500, 1024, f"outside 1..{DEFAULT_SPEED_CAP}"),
     ],
 )
 def test_sync_write_is_the_last_line_of_defence(tmp_path, goal, speed, needle):
@@ -208,7 +208,7 @@ def test_check_commands_returns_ints_and_counts_clipped_goals():
 
 
 def test_mtn_export_warns_about_the_servo_speed_like_cm530(tmp_path, capsys, bad_gait_loader):
-    # 120 ticks in 0.1 s: about 529 speed units, above the speed cap 300
+    # 120 ticks in 0.1 s: about 529 speed units, above the default speed cap
     fast = MatrixGait(table=np.array([[400.0, 520.0]]), motor_ids=(13,), period_s=0.2)
     bad_gait_loader(fast)
     assert main(["export", "x", "--format", "mtn", "--out", str(tmp_path / "a.mtn")]) == 0
@@ -219,7 +219,9 @@ def test_mtn_export_warns_about_the_servo_speed_like_cm530(tmp_path, capsys, bad
     assert len(mtn) == 1 and len(c) == 1
     expected = "evogait: warning: servo 13 (r_knee) needs moving speed 529 to reach step"
     assert mtn[0].startswith(expected) and c[0].startswith(expected), (mtn, c)
-    assert "speed cap is 300" in mtn[0] and "it will lag behind the table" in mtn[0]
+    assert (
+        f"speed cap is {DEFAULT_SPEED_CAP}" in mtn[0] and "it will lag behind the table" in mtn[0]
+    )
     slow = MatrixGait(table=np.array([[500.0, 510.0]]), motor_ids=(13,), period_s=2.0)
     bad_gait_loader(slow)
     assert main(["export", "x", "--format", "mtn", "--out", str(tmp_path / "b.mtn")]) == 0

@@ -23,9 +23,9 @@ from evogait.steer.timeline import (
     ramp_duration,
     smoothstep,
 )
-from evogait.transfer.calibration import load_calibration
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP, load_calibration
 
-CAP = speed_cap_rad_s(300)
+CAP = speed_cap_rad_s(DEFAULT_SPEED_CAP)  # the default speed cap, in rad/s
 
 
 def test_speed_cap_units():
