@@ -263,3 +263,26 @@ def test_robust_evaluations_are_k_rollouts_per_individual():
     rows = [{"num_evals": 10, "trials": 4, "evaluations": 40}] * 3
     text = _evaluations(cfg, rows)
     assert "same 4 random variants" in text and "cvar 0.5" in text and "120 evaluations" in text
+
+
+def test_the_table_shows_each_gaits_walk_check(tiny_report, tiny_run):
+    """Both-feet-off share and verdict per gait, as ``walkcheck.check_of`` of the same
+    re-simulated rollout gives them."""
+    from evogait.viz.rundata import simulate_entries
+    from evogait.walkcheck import check_of
+
+    cells = _parse(tiny_report["index"]).cells
+    shown = [v for k, v in cells if k == "airborne_share"]
+    verdicts = [v for k, v in cells if k == "walk_check"]
+    rows = tiny_report["table"]
+    assert 0 < len(shown) == len(verdicts) <= len(rows)
+    run = load_run(tiny_run)
+    entries = {e.label: e for e in rep._run_entries(run)[0]}
+    expected = []
+    for row in rows:
+        (result,) = simulate_entries([entries[row["label"]]], run.config)
+        check = check_of(result.traj, result.z_fall_m)
+        assert row["metrics"]["airborne_share"] == check["airborne_share"]
+        assert row["metrics"]["walk_check"].startswith("passes" if check["passes"] else "fails: ")
+        expected.append((f"{check['airborne_share'] * 100:.2f}", row["metrics"]["walk_check"]))
+    assert set(zip(shown, verdicts, strict=True)) <= set(expected)
