@@ -190,12 +190,6 @@ default speed cap of their code (``transfer.calibration.DEFAULT_SPEED_CAP`` was 
 never evolved the period, so it decides nothing; pinned so that their config reads as they
 ran, whatever today's default. (A ``[search.period]`` without ``speed_cap`` is refused by
 ``missing_fields``.)"""
-OLD_SPEED_CAP = 300
-"""``search.period.speed_cap`` of run directories written before ``[search.period]``: the
-default speed cap of their code (``transfer.calibration.DEFAULT_SPEED_CAP`` was 300). They
-never evolved the period, so it decides nothing; pinned so that their config reads as they
-ran, whatever today's default. (A ``[search.period]`` without ``speed_cap`` is refused by
-``missing_fields``.)"""
 OFF_SECTIONS: dict[str, type[Section]] = {"robust": RobustConfig, "randomise": RandomiseConfig}
 """Sections added after runs were written without them: robust evaluation and its ranges,
 off (trials 0) when absent, as those runs were."""
