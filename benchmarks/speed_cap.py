@@ -1,9 +1,10 @@
 """What the speed cap costs a gait: the same gait played faster, and the joint speed it needs.
 
 A fast walk should make at least 15 cm/s on the nominal 1.7 kg robot over 30 s,
-straight. Every evolved gait keeps to ``[search.period] speed_cap`` (300 AX-12
-moving-speed units, 3.49 rad/s, the cap ``play`` and ``export`` send at most; the period
-gene stays ``ROUNDING`` below it), so that the robot plays it as simulated. This script
+straight. Every evolved gait keeps to ``[search.period] speed_cap`` (by default
+``DEFAULT_SPEED_CAP``, 400 AX-12 moving-speed units, 4.65 rad/s, the cap ``play`` and
+``export`` send at most; the period gene stays ``ROUNDING`` below it), so that the robot
+plays it as simulated; the built-in gaits were evolved within 300 units (3.49 rad/s). This script
 takes one gait (default the built-in ``fast``) and plays it at its period times each
 ``--factors`` value: for each, the peak joint speed the table asks for (the fastest
 joint's largest change per cycle over the period, as ``evolve.timebase`` measures it) in

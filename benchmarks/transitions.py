@@ -16,8 +16,8 @@ robustness`` and ``benchmarks/steering.py`` draw them: every chain meets the sam
 
 Printed per set: the chains that fell on the nominal robot (should be none), and the
 survival over the variants of every chain, with the Wilson 95 % lower bound, and in
-total. The peak target speed of every ramp is checked against the speed cap (300 units,
-3.49 rad/s) and printed.
+total. The peak target speed of every ramp is checked against the speed cap (the default,
+``DEFAULT_SPEED_CAP``: 400 units, 4.65 rad/s) and printed.
 
 Run: python benchmarks/transitions.py [--set SPEC ...] [--trials 20] [--mass 1.7]
          [--cycles 6] [--seed 0] [--via-ready] [--workers 2] [--json]
@@ -46,10 +46,11 @@ from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
 from evogait.steer import ROLES, GaitSet, Timeline, load_set, ready_pose, speed_cap_rad_s
 from evogait.steer.timeline import SETTLE_S
+from evogait.transfer.calibration import DEFAULT_SPEED_CAP
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SETS = ("builtin", f"stock:{ROOT / 'tests/data/stock_typea/typea_loops.mtn'}")
-SPEED_CAP = 300
+SPEED_CAP = DEFAULT_SPEED_CAP
 SWITCH_CYCLES = 4
 
 

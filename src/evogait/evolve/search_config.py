@@ -69,10 +69,12 @@ class PeriodConfig(Section):
     """Longest period, in s (the original gait: 11.8 s)."""
     speed_cap: int = Field(DEFAULT_SPEED_CAP, ge=1, le=TICKS_MAX)
     """Fastest joint speed a gait may ask for, in AX-12 moving-speed units (0.111 rpm
-    each): 300 (3.5 rad/s) is the speed cap `play` and `export` send at most by default
-    (transfer/calibration.py), so an evolved gait plays on the robot as it was simulated,
-    without lagging behind its table. The servo's own top speed (5.7 rad/s at 11.1 V)
-    bounds it too. Raise it with the calibration's ``speed_cap``."""
+    each): by default ``DEFAULT_SPEED_CAP``, 400 (4.65 rad/s), the speed cap `play` and
+    `export` send at most by default (transfer/calibration.py), so an evolved gait plays
+    on the robot as it was simulated, without lagging behind its table. The servo's own
+    top speed (5.7 rad/s at 11.1 V) bounds it too. Raise it with the calibration's
+    ``speed_cap``. A run keeps the cap it ran with (its config.json holds it); the
+    experiments that made the built-in gaits set 300, the default they ran with."""
 
     @model_validator(mode="after")
     def _check(self) -> PeriodConfig:

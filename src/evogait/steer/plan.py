@@ -14,8 +14,8 @@ A plan file (TOML)::
 ``compile_plan`` makes the timeline: the ready pose held ``SETTLE_S``, then per step a
 ramp to the gait's mean pose (through the ready pose if ``via_ready``) and its cycles
 faded in and out, and at the end a ramp back to the ready pose, held ``SETTLE_S``. The
-ramps keep every target within the speed cap (``[search.period] speed_cap``'s default,
-300 units; ``speed_cap`` in the plan to change it).
+ramps keep every target within the speed cap (the calibration's default,
+``DEFAULT_SPEED_CAP``, 400 units; ``speed_cap`` in the plan to change it).
 """
 
 from __future__ import annotations

@@ -52,7 +52,7 @@ SETTLE_S = 0.5
 
 
 def speed_cap_rad_s(speed_cap: int) -> float:
-    """AX-12 moving-speed units (0.111 rpm each) in rad/s (300 -> 3.49 rad/s)."""
+    """AX-12 moving-speed units (0.111 rpm each) in rad/s (400, the default cap -> 4.65 rad/s)."""
     return float(speed_cap) * 0.111 * 2.0 * math.pi / 60.0
 
 

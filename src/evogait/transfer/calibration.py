@@ -18,15 +18,18 @@ section 4) widened by 20 ticks (about 6 degrees) on each side and cut to the rob
 tick limits (0..1023), for every robot with the Type A's servos; a robot with other
 servos defaults to its whole tick limits.
 Speeds are AX-12 moving-speed units (about 0.111 rpm each, fact sheet section 5): the
-speed cap 300 (about 33 rpm, 200 deg/s) is roughly half the AX-12's no-load speed,
-and the ramp to the first pose runs at 60 (about 7 rpm, 40 deg/s). 0 ("no speed
-control") is never sent to a servo.
+default speed cap 400 (about 44 rpm, 4.65 rad/s, 266 deg/s; ``DEFAULT_SPEED_CAP``) lets
+the stock Type A walks play as Robotis wrote them (their loops ask up to 342-345 units)
+and stays below the AX-12's no-load speed (about 490 units at 11.1 V, 440 at a sagging
+9.9 V; fact sheet section 12). The ramp to the first pose runs at 60 (about 7 rpm, 40
+deg/s). 0 ("no speed control", the register's factory default) is never sent to a
+servo. A robot that should move slower or faster sets ``speed_cap`` in its file.
 
 File format (JSON; every key but ``format`` optional; no ``robot`` means bioloid-a)::
 
     {
       "format": "evogait-calibration", "format_version": 1, "robot": "bioloid-a",
-      "speed_cap": 300, "ramp_speed": 60,
+      "speed_cap": 400, "ramp_speed": 60,
       "servos": {"13": {"sign": 1, "offset": 515, "min": 8, "max": 544}}
     }
 """
@@ -66,7 +69,18 @@ MOTION_ENVELOPE_TICKS: tuple[tuple[int, int], ...] = (
     (28, 524), (499, 1015), (422, 850), (181, 601), (294, 572), (444, 729),
 )  # fmt: skip
 LIMIT_MARGIN_TICKS = 20
-DEFAULT_SPEED_CAP = 300
+DEFAULT_SPEED_CAP = 400
+"""Highest moving speed sent where no calibration file says otherwise, in AX-12 units:
+about 44 rpm, 4.65 rad/s. The evidence (fact sheet section 12): the stock Type A forward
+and backward loops ask up to 342-345 units (their keyframes as RoboPlus plays them 342,
+sampled every 24 ms 345: measured from the imported pages 36-39 and 48-51), so 400 plays
+them unchanged with a margin of about 16 %; the AX-12's no-load speed, 59 rpm at 12 V,
+is about 490 units at the Type A's 11.1 V and 440 at 9.9 V if it scales with the supply,
+so 400 stays below it even on a sagging battery; the register's own default is 0 (no
+limit), never sent. Every path that sends or writes motion (play, drive, record, export,
+the CM-530 and .mtn writers, ``[search.period] speed_cap``, steering timelines) reads
+this one value. A run keeps the cap it evolved with (its config.json holds it), and the
+experiment configs of the built-in gaits set the 300 they were made with."""
 DEFAULT_RAMP_SPEED = 60
 SPEED_MAX = 1023
 # One moving-speed unit is 0.111 rpm = 0.666 deg/s = 2.271 ticks/s (fact sheet section 5).

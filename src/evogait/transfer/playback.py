@@ -340,7 +340,7 @@ def keyframe_speed_shortfall(
         last row (a loop).
       gaps_s: (num_steps,) time to reach row j from row j-1, in s.
       speed: the moving speed available.
-      limit_text: what caps the speed, e.g. "but the gait runs at 300".
+      limit_text: what caps the speed, e.g. "but the gait runs at 400".
       robot: whose servos the columns are.
 
     Returns:
