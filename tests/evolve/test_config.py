@@ -253,7 +253,11 @@ def test_the_flat_layout_reads_as_the_sectioned_one() -> None:
             **{k: C.ADDED_FIELDS[k] for k in ("strategy", "representation")},
             "cmaes": C.CMAESConfig().model_dump(mode="json"),  # before CMA-ES
             # before the period gene: its fixed period, the speed cap of its code
-            "period": {**C.PeriodConfig().model_dump(mode="json"), "speed_cap": C.OLD_SPEED_CAP},
+            "period": {  # before the period gene: its code's cap, no wait margin
+                **C.PeriodConfig().model_dump(mode="json"),
+                "speed_cap": C.OLD_SPEED_CAP,
+                "whole_ms_waits": False,
+            },
             "oscillator": C.OscillatorConfig().model_dump(mode="json"),
             "nsga2": C.NSGA2Config().model_dump(mode="json"),  # before NSGA-II
             "repertoire": C.RepertoireConfig().model_dump(mode="json"),  # before QD

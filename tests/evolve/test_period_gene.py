@@ -71,11 +71,17 @@ def test_period_config_checks_and_the_run_time_base():
     tb = run_timebase(cfg)
     assert (tb.min_s, tb.max_s) == (0.5, 12.0)
     # The default speed cap (the calibration's, in moving-speed units) is below the AX-12's
-    # top speed, less one tick per 23 ms step of headroom for whole-tick goals.
+    # top speed; the gene keeps 23/24 of it (a 24 ms step may wait 23 ms) less one tick
+    # per 23 ms step of headroom for whole-tick goals.
     assert cfg.search.period.speed_cap == DEFAULT_SPEED_CAP
+    assert cfg.search.period.whole_ms_waits
     headroom = units.RAD_PER_TICK / 0.023
-    assert tb.speed_rad_s == pytest.approx(DEFAULT_SPEED_CAP * 0.111 * 2 * np.pi / 60 - headroom)
+    cap = DEFAULT_SPEED_CAP * 0.111 * 2 * np.pi / 60
+    assert tb.speed_rad_s == pytest.approx(cap * 23 / 24 - headroom)
     assert tb.speed_rad_s < servo_speed_rad_s(ServoParams())
+    # Runs written before the wait margin kept one tick per step only, as they searched.
+    old = parse_config({**TINY, "search": {"period": {"evolve": True, "whole_ms_waits": False}}})
+    assert run_timebase(old).speed_rad_s == pytest.approx(cap - headroom)
     fast = parse_config({**TINY, "search": {"period": {"evolve": True, "speed_cap": 1023}}})
     top = servo_speed_rad_s(ServoParams()) - headroom
     assert run_timebase(fast).speed_rad_s == pytest.approx(top)

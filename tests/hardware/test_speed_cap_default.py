@@ -97,7 +97,8 @@ def test_the_search_period_speed_cap_defaults_to_400_and_a_config_keeps_its_own(
     assert PeriodConfig().speed_cap == 400
     cfg = parse_config({"search": {"period": {"evolve": True}}})
     assert cfg.search.period.speed_cap == 400
-    assert run_timebase(cfg).speed_rad_s == pytest.approx(speed_cap_rad_s(400) - ROUNDING)
+    # 23/24 of it (a row may wait 1 ms less than its step), less one tick per step.
+    assert run_timebase(cfg).speed_rad_s == pytest.approx(speed_cap_rad_s(400) * 23 / 24 - ROUNDING)
     pinned = parse_config({"search": {"period": {"evolve": True, "speed_cap": 300}}})
     assert pinned.search.period.speed_cap == 300  # experiments/*.toml of the built-ins
 

@@ -104,12 +104,34 @@ def test_mtn_export_of_the_original(tmp_path):
     assert (tmp_path / "o.mtn").read_bytes() == (DATA / "original.mtn").read_bytes()
 
 
+PINNED_CAP = 300
+"""The default speed cap when the CM-530 program was pinned; the program writes the cap
+in two places, which are all that may differ with today's default."""
+
+
 def test_cm530_export_of_the_original(tmp_path):
+    from evogait.transfer.calibration import DEFAULT_SPEED_CAP
+
     evogait("export", "original", "--format", "cm530-c", "--out", "fw", cwd=tmp_path)
     made = sorted(p.name for p in (tmp_path / "fw").iterdir())
     assert made == sorted(p.name for p in (DATA / "cm530").iterdir())
+    cap_lines = {  # pinned text -> today's (nothing else may change)
+        "README.md": [
+            (f"{PINNED_CAP} in the gait (cap {PINNED_CAP})",
+             f"{DEFAULT_SPEED_CAP} in the gait (cap {DEFAULT_SPEED_CAP})"),
+        ],
+        "gait_table.h": [
+            (f"#define GAIT_SPEED {PINNED_CAP}\n", f"#define GAIT_SPEED {DEFAULT_SPEED_CAP}\n"),
+            (f"#define GAIT_SPEED_CAP {PINNED_CAP}\n",
+             f"#define GAIT_SPEED_CAP {DEFAULT_SPEED_CAP}\n"),
+        ],
+    }  # fmt: skip
     for name in made:
-        assert (tmp_path / "fw" / name).read_bytes() == (DATA / "cm530" / name).read_bytes(), name
+        pinned = (DATA / "cm530" / name).read_bytes()
+        for old, new in cap_lines.get(name, []):
+            assert pinned.count(old.encode()) == 1, (name, old)
+            pinned = pinned.replace(old.encode(), new.encode())
+        assert (tmp_path / "fw" / name).read_bytes() == pinned, name
 
 
 def test_curriculum_hand_over(tmp_path):

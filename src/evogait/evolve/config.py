@@ -248,7 +248,8 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
     (before the repertoire), and an oscillator without ``drive`` drives no more servos
     than its start gait's. One without
     ``period`` (before the period gene) gets a fixed period, the speed cap of its code
-    (``OLD_SPEED_CAP``) and the oscillator defaults,
+    (``OLD_SPEED_CAP``) and the oscillator defaults, and a ``period`` without
+    ``whole_ms_waits`` keeps the bound it searched under (off),
     which a matrix run never reads; one without ``keep_start`` never evaluated its start
     gait (``OLD_KEEP_START``). A ``[fitness]`` without ``heading`` or ``walk`` weighs them 0,
     and one without ``direction`` rewards walking forward; an
@@ -277,7 +278,11 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
         # their code); they were all matrix runs, which never read [search.oscillator].
         out["search"] = search = {
             **search,
-            "period": {**PeriodConfig().model_dump(mode="json"), "speed_cap": OLD_SPEED_CAP},
+            "period": {
+                **PeriodConfig().model_dump(mode="json"),
+                "speed_cap": OLD_SPEED_CAP,
+                "whole_ms_waits": False,
+            },
             "oscillator": OscillatorConfig().model_dump(mode="json"),
         }
     if isinstance(search, Mapping) and "nsga2" not in search and search.get("strategy") != "nsga2":
@@ -293,6 +298,10 @@ def migrate_config(data: Mapping[str, Any]) -> dict[str, Any]:
             **search,
             "repertoire": RepertoireConfig().model_dump(mode="json"),
         }
+    period = search.get("period") if isinstance(search, Mapping) else None
+    if isinstance(period, Mapping) and "whole_ms_waits" not in period:
+        # Runs before it bounded the period gene by one tick per step only.
+        out["search"] = search = {**search, "period": {**period, "whole_ms_waits": False}}
     osc = search.get("oscillator") if isinstance(search, Mapping) else None
     if isinstance(osc, Mapping) and "drive" not in osc:
         # Runs before `drive` drove their start gait's servos only.

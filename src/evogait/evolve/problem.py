@@ -135,6 +135,8 @@ def run_timebase(cfg: RunConfig) -> TimeBase | None:
     )
     servo = scenario.robot.servo
     cap = replace(servo, moving_speed=period.speed_cap).speed_limit_rad_s
+    if period.whole_ms_waits:  # a row's wait may be 1 ms shorter than its step
+        cap *= WAIT_MARGIN
     return TimeBase(period.min_s, period.max_s, min(servo_speed_rad_s(servo), cap) - ROUNDING)
 
 
@@ -143,6 +145,10 @@ ROUNDING = units.RAD_PER_TICK / ((DEFAULT_STEP_MS - 1) / 1000.0)
 every ~24 ms (23-24 ms steps), so rounding can add one tick per step to the speed a
 servo needs (0.22 rad/s); the period gene keeps that much below the cap, so no step of
 an evolved gait needs more than ``speed_cap``."""
+WAIT_MARGIN = (DEFAULT_STEP_MS - 1) / DEFAULT_STEP_MS
+"""Share of the cap the period gene may use with ``[search.period] whole_ms_waits``: rows
+of a step s (23.3-24.7 ms for periods from 0.4 s) wait floor(s) or ceil(s) whole ms, so a
+servo may get 23 ms for a 23.9 ms step, up to 24/23 of the speed the step asks."""
 
 
 def make_run_problem(cfg: RunConfig, template: Gait):

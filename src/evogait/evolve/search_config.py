@@ -75,6 +75,13 @@ class PeriodConfig(Section):
     top speed (5.7 rad/s at 11.1 V) bounds it too. Raise it with the calibration's
     ``speed_cap``. A run keeps the cap it ran with (its config.json holds it); the
     experiments that made the built-in gaits set 300, the default they ran with."""
+    whole_ms_waits: bool = True
+    """Keep the period gene's speed bound below the cap by the whole-millisecond waits as
+    well: `play` and `export` send a row every step of about 24 ms but wait whole
+    milliseconds, so a servo may get one millisecond less than its step to cover it (up
+    to 24/23 of the speed the step asks). True: the bound is ``speed_cap`` x 23/24, less
+    one tick per step, so no row of an evolved gait needs more than ``speed_cap``; False
+    (runs written before this field): one tick per step only, as those runs searched."""
 
     @model_validator(mode="after")
     def _check(self) -> PeriodConfig:
