@@ -1,6 +1,7 @@
 """The walk check: hand-built contact sequences with hand-counted verdicts, then real
-rollouts (the stock forward loop passes, the built-in ``fast`` bounces), and where the
-check shows up (``simulate --json``, ``robustness``, the fitness weight).
+rollouts (the stock forward loop passes, the fast walk of 2026-12-18 bounces, today's
+built-in ``fast`` does not), and where the check shows up (``simulate --json``,
+``robustness``, the fitness weight).
 
 Sequences are at the physics step of 2.5 ms: 400 steps are a second. A foot is loaded
 at 8 N (about half the Type A's weight), unloaded at 0 N.
@@ -133,7 +134,11 @@ def rollouts():
     from evogait.sim.rollout import Simulator
     from evogait.sim.scenario import Scenario
 
-    names = {"fast": "fast", "stock": str(ROOT / "experiments" / "stock_forward.json")}
+    names = {
+        "fast": "fast",
+        "old fast": str(ROOT / "tests" / "data" / "old_builtins" / "fast.json"),
+        "stock": str(ROOT / "experiments" / "stock_forward.json"),
+    }
     sc = Scenario(robot=RobotParams(mass_kg=1.7), duration_s=10.0)
     z_fall, _ = pose.fall_limits(build_model(sc.robot))
     with Simulator(2) as sim:
@@ -158,15 +163,17 @@ def test_the_stock_forward_loop_passes(rollouts):
     assert c["airborne_share"] < 0.005
 
 
-def test_the_fast_walk_bounces(rollouts):
-    c = check_of(*rollouts["fast"])
+def test_the_fast_walk_of_2026_12_18_bounces_and_todays_keeps_a_foot_down(rollouts):
+    assert check_of(*rollouts["fast"])["passes"]
+    c = check_of(*rollouts["old fast"])
     assert c["failed"] == ["airborne_share"], describe(c)
     assert 0.05 < c["airborne_share"] < 0.09  # 7 % at 1.7 kg over 10 s
     assert 15 < c["airborne_per_s"] < 25 and c["airborne_longest_s"] <= 0.0075 + 1e-12
 
 
 def test_simulate_json_and_text_carry_the_walk_check():
-    cmd = [sys.executable, "-m", "evogait.cli", "simulate", "--gait", "fast", "--mass", "1.7"]
+    old_fast = str(ROOT / "tests" / "data" / "old_builtins" / "fast.json")
+    cmd = [sys.executable, "-m", "evogait.cli", "simulate", "--gait", old_fast, "--mass", "1.7"]
     out = subprocess.run([*cmd, "--duration", "2", "--json"], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     walk = json.loads(out.stdout)["walk"]
@@ -180,7 +187,8 @@ def test_robustness_counts_the_trials_that_pass():
     from evogait.robot.params import RobotParams
     from evogait.robust.robustness import robustness
 
-    r = robustness(load_gait("fast"), 3, RobotParams(mass_kg=1.7), sensitivity_steps=0)
+    old_fast = load_gait(str(ROOT / "tests" / "data" / "old_builtins" / "fast.json"))
+    r = robustness(old_fast, 3, RobotParams(mass_kg=1.7), sensitivity_steps=0)
     w = r["walk"]
     assert w["passed"] == sum(t["walk_passes"] for t in r["per_trial"]) == 0
     shares = sorted(t["airborne_share"] for t in r["per_trial"])
@@ -196,9 +204,9 @@ def test_the_fitness_weighs_the_shortfall(rollouts):
     from evogait.robot.params import RobotParams
     from evogait.score import score
 
-    traj, z_fall = rollouts["fast"]
+    traj, z_fall = rollouts["old fast"]
     _, penalty = pose.fall_limits(build_model(RobotParams(mass_kg=1.7)))
-    gait = load_gait("fast")
+    gait = load_gait(str(ROOT / "tests" / "data" / "old_builtins" / "fast.json"))
     off = score(traj, gait, z_fall, penalty, FitnessConfig(distance="speed"))
     on = score(traj, gait, z_fall, penalty, FitnessConfig(distance="speed", walk=0.02))
     assert "walk" not in off  # a weight of 0 leaves the score's keys as they were

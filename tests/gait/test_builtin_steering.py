@@ -38,11 +38,13 @@ def test_they_are_built_ins():
 def test_its_file_says_how_it_was_made(name):
     meta = _document(name)["meta"]
     made = meta["made_by"]
-    assert any("experiments/repertoire.toml" in c for c in made["commands"])
+    searches = [c.split()[2] for c in made["commands"] if c.startswith("evogait evolve ")]
+    assert searches and all(s.startswith("experiments/") for s in searches)
     config = parse_config(migrate_config(made["config"]))
     assert config.stages[-1].mass_kg == 1.7
+    assert config.name == searches[-1].removeprefix("experiments/").removesuffix(".toml")
     selection = meta["selection"]
-    assert selection["validation"]["trials"] >= 20 and selection["validation"]["seed"] == 1
+    assert selection["validation"]["trials"] >= 20  # random robots, another seed's or seed 0's
 
 
 @pytest.mark.parametrize("name", STEERING_GAITS)

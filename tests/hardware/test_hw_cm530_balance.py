@@ -43,7 +43,7 @@ from evogait.sim.gyro import CALIBRATION_READINGS, Gyro
 from evogait.sim.rollout import Simulator
 from evogait.sim.scenario import Scenario
 from evogait.sim.servo import control_period
-from evogait.steer.gaitset import builtin_set
+from evogait.steer.gaitset import BUILTIN_ROLES, GaitSet, builtin_set
 from evogait.steer.pieces import PIECES
 from evogait.transfer.calibration import Calibration
 from evogait.transfer.playback import RAMP_SETTLE_MS, make_plan, ramp_duration_ms
@@ -58,6 +58,8 @@ needs_cc = pytest.mark.skipif(HOST_CC is None, reason="no host C compiler (cc)")
 # steering set.
 THEN = Calibration(speed_cap=300)
 """The default calibration of 18a3342 (speed cap 300), pinned: today's default may differ."""
+OLD = Path(__file__).resolve().parents[1] / "data" / "old_builtins"
+"""The built-in gaits of then (fast, backward, sidesteps), since replaced."""
 TODAY_GAIT = {
     "Makefile": "0896fe9e8cbbd72f", "README.md": "71a4c75d9fff7c0f",
     "board.h": "27a923bb65ff3274", "board_cm530.c": "7f7750bf8636317e",
@@ -125,11 +127,20 @@ def build_steer(folder: Path, exe: Path) -> Path:
 
 
 # ------------------------------------------------------------------ the exported files
+def old_builtin_set() -> GaitSet:
+    """The built-in steering set of the pinned programs (tests/data/old_builtins: the
+    gaits since replaced, with the turns that were not)."""
+    gaits = {role: load_gait(str(OLD / f"{name}.json")) if (OLD / f"{name}.json").is_file()
+             else load_gait(name) for role, name in BUILTIN_ROLES.items()}  # fmt: skip
+    labels = {role: f"built-in {name}" for role, name in BUILTIN_ROLES.items()}
+    return GaitSet(gaits, labels, name="builtin")
+
+
 def test_balance_off_is_todays_program_byte_for_byte(tmp_path):
-    plan = make_plan(load_gait("fast"), THEN)
+    plan = make_plan(load_gait(str(OLD / "fast.json")), THEN)
     for balance in (None, BalanceConfig(), BalanceConfig(knee=3.0, limit_ticks=7)):
         assert digests(cm530_project_files(plan, "fast", balance)) == TODAY_GAIT
-    tables = steer_tables(builtin_set(), THEN)
+    tables = steer_tables(old_builtin_set(), THEN)
     assert digests(cm530_set_project_files(tables)) == TODAY_STEER
     assert digests(cm530_set_project_files(tables, BalanceConfig())) == TODAY_STEER
     # the command line (today's default calibration): no --balance, --balance off, a gait
@@ -213,7 +224,7 @@ def test_the_gait_program_adds_the_laws_offsets_of_a_simulated_walk(tmp_path, wa
     assert (sent[0] == plan.start_pose).all()  # the ramp: no offsets
     rows = sent[1:]
     n = len(rows)
-    assert n == 2 * plan.num_steps == 56
+    assert n == 2 * plan.num_steps == 50  # fast: 0.605 s a cycle, 25 steps of 24 ms
     table = plan.ticks[np.arange(n) % plan.num_steps]
     added = rows - table
     expected = law_offsets(readings[: n - 1], rest, ON)

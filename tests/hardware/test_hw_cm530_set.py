@@ -62,8 +62,8 @@ def folder(tmp_path_factory, gaits):
         step_ms=None, force=False,
     )  # fmt: skip
     assert summary == (
-        "steering set builtin, 843 rows (forward 110, backward 152, turn-left 131, turn-right "
-        f"140, side-left 155, side-right 155), 32296 bytes of tables in flash, moving speed {CAP}; "
+        "steering set builtin, 816 rows (forward 101, backward 131, turn-left 131, turn-right "
+        f"140, side-left 155, side-right 158), 31270 bytes of tables in flash, moving speed {CAP}; "
         f"see {out}/README.md"
     )
     return out
@@ -135,7 +135,7 @@ def check_safe(syncs: list[np.ndarray], cal: Calibration) -> None:
 def test_tables_are_the_pieces_sampled_through_the_safety_gate(gaits, tables):
     cal = Calibration()
     pieces = set_pieces(gaits, speed_cap_rad_s(CAP))
-    assert tables.speed == CAP and tables.num_rows == 843
+    assert tables.speed == CAP and tables.num_rows == 816
     assert (tables.ready == READY_POSE_TICKS).all()  # page 31 through the default calibration
     row = 0
     for r, role in enumerate(ROLES):
@@ -158,8 +158,8 @@ def test_tables_are_the_pieces_sampled_through_the_safety_gate(gaits, tables):
         # the ramps: at least MIN_RAMP_S (0.3 s = 12.5 rows -> 13), within the speed cap
         assert len(entry) == len(exit_) == 13
     assert row == tables.num_rows
-    assert tables.rows[0].tolist() == [13, 28, 28, 28, 13]  # fast: 0.6655 s / 24 ms = 27.7
-    assert tables.table_bytes == 843 * 18 * 2 + 843 * 2 + 18 * 7 + 30 * 4 + 16
+    assert tables.rows[0].tolist() == [13, 25, 25, 25, 13]  # fast: 0.6049 s / 24 ms = 25.2
+    assert tables.table_bytes == 816 * 18 * 2 + 816 * 2 + 18 * 7 + 30 * 4 + 16
     assert tables.shortfall() is None
 
 
@@ -291,7 +291,7 @@ def test_button_map_and_project_files(tmp_path, folder, tables):
     assert set(BUTTON_ROLES.values()) == set(ROLES)
     header = (folder / "steer_table.h").read_text()
     assert "STEER_BUTTON_ROLE[16] = {255, 0, 1, 255, 2, 2, 4, 255, 3, 3, 5, 255, 255," in header
-    assert "#define STEER_NUM_ROWS 843" in header and f"#define STEER_SPEED {CAP}" in header
+    assert "#define STEER_NUM_ROWS 816" in header and f"#define STEER_SPEED {CAP}" in header
     assert sorted(p.name for p in folder.iterdir()) == sorted(PROJECT_FILES)
     for name in SHARED_FILES:  # the gait project's board files, byte for byte
         assert (folder / name).read_bytes() == (Path(str(source_folder())) / name).read_bytes()
@@ -312,7 +312,7 @@ def test_button_map_and_project_files(tmp_path, folder, tables):
     assert used == set(template_fields(tables))
     readme = (folder / "README.md").read_text()
     assert "| D+L | side-left |" in readme and "`evogait_steer.bin`" in readme
-    assert "32296 bytes" in readme
+    assert "31270 bytes" in readme
     with pytest.raises(OutputExistsError):
         write_cm530_set_project(
             builtin_set(), Calibration(), folder, speed=None, step_ms=None, force=False
@@ -353,7 +353,7 @@ def test_the_steering_program_builds_for_the_cortex_m3(tmp_path, gaits):
     assert build.returncode == 0, build.stdout + build.stderr
     text, data, bss = (int(v) for v in re.findall(r"\n\s*(\d+)\s+(\d+)\s+(\d+)", build.stdout)[0])
     print(f"evogait_steer.elf: text {text} data {data} bss {bss} bytes")
-    assert 32296 < text < 48 * 1024 and data + bss < 4096  # the tables are most of it
+    assert 31270 < text < 48 * 1024 and data + bss < 4096  # the tables are most of it
     binary = (folder / "evogait_steer.bin").read_bytes()
     assert len(binary) == text + data
     words = np.frombuffer(binary[: 4 * 76], dtype="<u4")

@@ -111,7 +111,7 @@ class GaitSet(Mapping[str, Gait]):
 
 
 def builtin_set() -> GaitSet:
-    """evogait's steering set: ``fast`` forward and the issue-21 built-ins."""
+    """evogait's steering set: ``fast`` forward and the steering built-ins."""
     return GaitSet(
         {role: load_gait(name) for role, name in BUILTIN_ROLES.items()},
         {role: f"built-in {name}" for role, name in BUILTIN_ROLES.items()},
