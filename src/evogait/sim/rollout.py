@@ -305,7 +305,7 @@ def _simulate(
             records[i].append(sensordata[row][rec])
             played = keep & (steps >= settle_steps)
             played[min(ok_rows, flew) :] = False
-            feet, height = layout.step_record(sensordata[row][played])
+            feet, height = layout.step_record(sensordata[row], played)
             step_feet[i].append(feet)
             step_height[i].append(height)
             targets[i].append(goal[row][rec])

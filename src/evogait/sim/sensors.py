@@ -60,11 +60,13 @@ class SensorLayout:
         self.qvel = block("vel")
         self.force = block("frc")
 
-    def step_record(self, sd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(vertical force on each foot (n, 2) in N, height of P (n,) in m) of ``sd``
-        rows, float32: the walk check's per-step record (``evogait.walkcheck``)."""
-        foot_z = np.stack([sd[:, s.start + 3] for s in self.feet], axis=1)  # (found, fx, fy, fz)
-        return foot_z.astype(np.float32), sd[:, self.p_pos.start + 2].astype(np.float32)
+    def step_record(self, sd: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(vertical force on each foot (n, 2) in N, height of P (n,) in m) of the ``rows``
+        (a boolean mask) of ``sd``, float32: the walk check's per-step record
+        (``evogait.walkcheck``). Only those three columns are copied."""
+        cols = [s.start + 3 for s in self.feet] + [self.p_pos.start + 2]  # (found, fx, fy, fz)
+        picked = sd[:, cols][rows].astype(np.float32)
+        return picked[:, :2], picked[:, 2]
 
     def cols(self, name: str) -> slice:
         """The columns of the model's sensor ``name``.
