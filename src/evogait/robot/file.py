@@ -11,6 +11,8 @@ writes one; every command that takes ``--robot`` reads it. Layout (TOML):
     [body]                       # RobotParams fields to override
     torso_com_offset_m = [0.004, -0.001, 0.0]
     floor_friction = 0.7
+    [uncertainty]                # optional: one standard deviation of identified values
+    joint_latencies_s = [[13, 0.0011], [14, 0.0009]]
     [made_by]                    # free-form provenance, kept, never interpreted
 
 ``[servo]`` takes any ``ServoParams`` field but ``moving_speed`` (a setting of each
@@ -19,7 +21,11 @@ command, ``--moving-speed``); ``[body]`` any ``RobotParams`` field but ``mass_kg
 setting), ``disturbance`` (a test condition, not the robot) and ``on_stand`` (the
 identification stand, which ``evogait identify`` sets for its step tests). Each value is
 checked for its field's type, finite, within ``BOUNDS``, and by building the parameters
-(``joint_slopes``: each servo ID of the robot, once). ``[made_by]`` holds TOML values
+(``joint_slopes``: each servo ID of the robot, once). ``[uncertainty]`` (written by
+``evogait identify --per-servo``, read by ``evogait adapt``) gives one standard deviation
+of identified ``[servo]`` values: a per-servo table as (servo ID, sd) pairs, a
+whole-robot field as one number, each sd finite and >= 0, each key a ``[servo]`` field
+the file sets. ``[made_by]`` holds TOML values
 only, finite, at most MAX_MADE_BY_DEPTH tables/arrays deep, strings of at most
 MAX_TEXT_CHARS, and the whole file written back fits MAX_ROBOT_FILE_BYTES: what one
 command reads, every command reads, and a run's copy (robot.toml) reads back the same.
@@ -65,6 +71,7 @@ __all__ = [
     "RobotFileError",
     "RobotModel",
     "check_table",
+    "check_uncertainty",
     "dumps_robot_file",
     "load_robot_file",
     "parse_robot_file",
@@ -281,6 +288,43 @@ class RobotModel(Section):
         return not self.servo and not self.body
 
 
+def check_uncertainty(data: Any) -> dict[str, Any]:
+    """``[uncertainty]`` as {field: sd or ((servo ID, sd), ...)}; ValueError (one line)."""
+    if not isinstance(data, Mapping):
+        raise ValueError(f"must be a table, got {type(data).__name__}")
+    out: dict[str, Any] = {}
+    for key, raw in data.items():
+        if _adapter("servo", str(key)) is None:
+            raise ValueError(f"{_part(key)}: unknown servo field")
+        value = _tuples(raw)
+        if str(key).startswith("joint_"):
+            ok = isinstance(value, tuple) and all(
+                isinstance(p, tuple)
+                and len(p) == 2
+                and isinstance(p[0], int)
+                and not isinstance(p[0], bool)
+                for p in value
+            )
+            numbers = [p[1] for p in value] if ok else []
+            ids = [p[0] for p in value] if ok else []
+            if not ok or len(set(ids)) != len(ids):
+                raise ValueError(f"{key}: must hold [servo ID, sd] pairs, each ID once")
+        else:
+            numbers = [value]
+        for x in numbers:
+            if (
+                isinstance(x, bool)
+                or not isinstance(x, int | float)
+                or not math.isfinite(x)
+                or x < 0
+            ):
+                raise ValueError(
+                    f"{key}: a standard deviation must be finite and >= 0, got {short_repr(raw)}"
+                )
+        out[str(key)] = value
+    return out
+
+
 def _robot_name(value: Any) -> str:
     if value not in ROBOTS:
         raise ValueError(f"unknown robot; expected one of {', '.join(ROBOTS)}")
@@ -294,6 +338,8 @@ class RobotFile(RobotModel):
     """Base robot, a key of ``evogait.robot.ROBOTS``."""
     name: str | None = Field(default=None, min_length=1, max_length=200)
     """Optional label (e.g. 'my-bioloid')."""
+    uncertainty: dict[str, Any] = {}
+    """One standard deviation of identified ``[servo]`` values (module docstring)."""
     made_by: dict[str, Any] = {}
     """Free-form provenance (recordings, fit errors): kept, never interpreted."""
 
@@ -307,8 +353,21 @@ class RobotFile(RobotModel):
     def _provenance(cls, value: Any) -> Any:
         return _check_made_by(value)
 
+    @field_validator("uncertainty", mode="before")
+    @classmethod
+    def _sds(cls, value: Any) -> dict[str, Any]:
+        return check_uncertainty(value)
+
     @model_validator(mode="after")
     def _whole(self) -> RobotFile:
+        for key, sd in self.uncertainty.items():
+            if key not in self.servo:
+                raise ValueError(f"uncertainty.{key}: the file sets no [servo] {key}")
+            if isinstance(sd, tuple):
+                ids = {i for i, _ in self.servo[key]}
+                extra = [i for i, _ in sd if i not in ids]
+                if extra:
+                    raise ValueError(f"uncertainty.{key}: servo {extra[0]} has no [servo] value")
         if self.robot != DEFAULT_ROBOT and self.servo.get("joint_slopes"):
             check_table("servo", self.servo, self.robot)  # the IDs of this file's robot
         size = len(dumps_robot_file(self).encode())
@@ -440,8 +499,9 @@ def dumps_robot_file(rf: RobotFile) -> str:
     lines = [f"robot = {_string(rf.robot)}"]
     if rf.name is not None:
         lines.append(f"name = {_string(rf.name)}")
-    for header in ("servo", "body", "made_by"):
-        _table(lines, header, getattr(rf, header))
+    for header in ("servo", "body", "uncertainty", "made_by"):
+        if header != "uncertainty" or rf.uncertainty:
+            _table(lines, header, getattr(rf, header))
     return "\n".join(lines) + "\n"
 
 
