@@ -17,6 +17,13 @@ units (0.111 rpm); load = the position error over the compliance slope, in 0.1 %
 units; both with bit 10 set for the CW (decreasing) direction; voltage 12.0 V (42);
 temperature 35 °C (43).
 
+Per-servo models: ``servo_models={13: ServoModel(latency_s=0.03, tau_s=0.04,
+deadband_ticks=2)}`` gives a servo its own law (the others keep ``tau_s``): a dead time
+(a goal written at t shows in the goal register at once but acts from t + latency_s),
+a first-order time constant (None: the moving-speed law) and a dead band (the servo stops
+moving once |goal - position| <= deadband_ticks, on the side it came from; it does not
+move at all for a goal that close). Real time, like ``tau_s``; unused, nothing changes.
+
 Faults: ``silent_ids`` never answer (as if unplugged); ``drop_after_syncs=N`` closes
 the master and removes the device link after the N-th SYNC WRITE (the port vanishes
 mid-gait); ``overload_after_syncs=(ID, N)`` sets that servo's overload error bit after
@@ -63,6 +70,18 @@ def instruction_packet(servo_id: int, instruction: int, params: bytes = b"") -> 
     return b"\xff\xff" + body + bytes([checksum(body)])
 
 
+@dataclass(frozen=True)
+class ServoModel:
+    """One servo's own response (``AX12Bus(servo_models=...)``; module docstring)."""
+
+    latency_s: float = 0.0
+    """Dead time: a goal written at t acts from t + latency_s."""
+    tau_s: float | None = None
+    """First-order time constant; None: the moving-speed law (times ``time_scale``)."""
+    deadband_ticks: float = 0.0
+    """The servo stops once within this many ticks of its goal."""
+
+
 @dataclass
 class Servo:
     """One emulated AX-12."""
@@ -75,6 +94,12 @@ class Servo:
     tau_s: float | None = None
     t_goal: float = 0.0
     p0: float = 512.0
+    latency_s: float = 0.0
+    deadband_ticks: float = 0.0
+    goal_act: float = 512.0
+    """The goal the servo acts on (the goal register's, ``latency_s`` later)."""
+    pending: list[tuple[float, int]] = field(default_factory=list)
+    """Goals written but not yet acting: (time they act, goal)."""
 
     def __post_init__(self) -> None:
         t = self.table
@@ -92,6 +117,7 @@ class Servo:
         t[34:36] = (1023).to_bytes(2, "little")
         t[42], t[43] = 120, 35
         t[48] = 32
+        self.goal_act = float(self.word(30))
 
     def word(self, address: int) -> int:
         return int.from_bytes(self.table[address : address + 2], "little")
@@ -100,25 +126,53 @@ class Servo:
     def limits(self) -> tuple[int, int]:
         return self.word(6), self.word(8)
 
+    def _law(self, now: float) -> float:
+        """The first-order law toward the acting goal, stopped by the dead band."""
+        assert self.tau_s is not None
+        goal, band = self.goal_act, self.deadband_ticks
+        start = self.p0 - goal
+        if abs(start) <= band:  # a goal within the dead band: no motion
+            return self.p0
+        x = goal + start * math.exp(-max(0.0, now - self.t_goal) / self.tau_s)
+        return goal + math.copysign(band, start) if abs(x - goal) <= band else x
+
+    def _act(self, now: float) -> None:
+        """Let the goals whose dead time is over (by ``now``) act, in order."""
+        while self.pending and self.pending[0][0] <= now:
+            t_act, goal = self.pending.pop(0)
+            if self.tau_s is not None and self.table[24]:
+                self.p0 = self.position = self._law(t_act)
+                self.t_goal = t_act
+            self.goal_act = float(goal)
+
+    def _stopped(self) -> bool:
+        """Within the dead band of the acting goal (never, without a dead band)."""
+        return self.deadband_ticks > 0 and abs(self.goal_act - self.position) <= (
+            self.deadband_ticks + 1e-9
+        )
+
     def first_order(self, now: float) -> float:
         """The first-order law's position at ``now``."""
-        assert self.tau_s is not None
-        goal = self.word(30)
-        return goal + (self.p0 - goal) * math.exp(-max(0.0, now - self.t_goal) / self.tau_s)
+        self._act(now)
+        return self._law(now)
 
     def step(self, dt: float, time_scale: float) -> None:
         if not self.table[24]:
             return
         if self.tau_s is not None:
             self.position = self.first_order(time.monotonic())
-            self.table[46] = int(abs(self.word(30) - self.position) > 0.5)
+            moving = abs(self.goal_act - self.position) > max(0.5, self.deadband_ticks)
+            self.table[46] = int(moving)
             return
-        goal, speed = self.word(30), self.word(32)
+        self._act(time.monotonic())
+        goal, speed, band = self.goal_act, self.word(32), self.deadband_ticks
         rate = (speed or FULL_SPEED_UNITS) * TICKS_PER_S_PER_UNIT * time_scale
         delta = goal - self.position
-        move = max(-rate * dt, min(rate * dt, delta))
-        self.position += move
-        self.table[46] = int(abs(goal - self.position) > 0.5)
+        if abs(delta) > band:
+            delta -= math.copysign(band, delta)  # stop at the dead band's edge
+            move = max(-rate * dt, min(rate * dt, delta))
+            self.position += move
+        self.table[46] = int(abs(goal - self.position) > max(0.5, band))
 
     def refresh(self, now: float | None = None) -> None:
         """Present position, speed, load (36..41) from the model at ``now`` (default: this
@@ -126,13 +180,14 @@ class Servo:
         speed_ticks_s = 0.0
         if self.tau_s is not None and self.table[24]:
             self.position = self.first_order(time.monotonic() if now is None else now)
-            speed_ticks_s = (self.word(30) - self.position) / self.tau_s
+            if not self._stopped():
+                speed_ticks_s = (self.goal_act - self.position) / self.tau_s
         elif self.table[24] and self.table[46]:
-            direction = 1.0 if self.word(30) > self.position else -1.0
+            direction = 1.0 if self.goal_act > self.position else -1.0
             speed_ticks_s = direction * (self.word(32) or FULL_SPEED_UNITS) * TICKS_PER_S_PER_UNIT
         self.table[36:38] = int(round(self.position)).to_bytes(2, "little")
         self.table[38:40] = _signed_word(speed_ticks_s / TICKS_PER_S_PER_UNIT)
-        error = (self.word(30) - self.position) if self.table[24] else 0.0
+        error = (self.goal_act - self.position) if self.table[24] else 0.0
         slope = max(1, self.table[28])
         self.table[40:42] = _signed_word(1023.0 * error / slope)
 
@@ -143,22 +198,33 @@ class Servo:
         """Apply a write at ``now`` (default: this moment); a goal outside the angle limits
         sets the error bit instead."""
         end = address + len(data)
-        if self.tau_s is not None and address <= 31 and end > 30:
+        touches_goal = address <= 31 and end > 30
+        if touches_goal:
             now = time.monotonic() if now is None else now
-            self.p0 = self.first_order(now) if self.table[24] else self.position
-            self.position = self.p0
-            self.t_goal = now
+            if not self.table[24] and self.latency_s > 0:
+                self.pending.clear()  # limp: until the goal acts, hold where it hangs
+                self.goal_act = self.position
+            if self.tau_s is not None:
+                self.p0 = self.first_order(now) if self.table[24] else self.position
+                self.position = self.p0
+                self.t_goal = now
         merged = self._merged(address, data)
-        if address <= 31 and end > 30:  # touches Goal Position
+        if touches_goal:  # touches Goal Position
             goal = int.from_bytes(bytes(merged[30:32]), "little")
             low = int.from_bytes(bytes(merged[6:8]), "little")
             high = int.from_bytes(bytes(merged[8:10]), "little")
             if low <= goal <= high:
                 self.angle_error = False
                 merged[24] = 1  # a goal switches torque on
+                if self.latency_s > 0:
+                    self.pending.append((now + self.latency_s, goal))  # type: ignore[operator]
+                else:
+                    self.goal_act = float(goal)
             else:
                 self.angle_error = True
                 merged[30:32] = self.table[30:32]
+        if address <= 24 < end and not merged[24]:  # torque off: limp where it is
+            self.pending.clear()
         self.table[:] = merged
 
     def _merged(self, address: int, data: bytes) -> bytearray:
@@ -205,12 +271,21 @@ class AX12Bus:
         silent_after_syncs: tuple[tuple[int, ...], int] | None = None,
         time_scale: float = 20.0,
         tau_s: float | None = None,
+        servo_models: dict[int, ServoModel] | None = None,
     ) -> None:
-        self.servos = {
-            i: Servo(i, float((positions or {}).get(i, 512)), tau_s=tau_s)
-            for i in ids
-            if i not in silent_ids
-        }
+        models = servo_models or {}
+        self.servos = {}
+        for i in ids:
+            if i in silent_ids:
+                continue
+            model = models.get(i, ServoModel(tau_s=tau_s))
+            self.servos[i] = Servo(
+                i,
+                float((positions or {}).get(i, 512)),
+                tau_s=model.tau_s,
+                latency_s=model.latency_s,
+                deadband_ticks=model.deadband_ticks,
+            )
         for servo_id, (low, high) in (limits or {}).items():
             self.servos[servo_id].table[6:8] = low.to_bytes(2, "little")
             self.servos[servo_id].table[8:10] = high.to_bytes(2, "little")

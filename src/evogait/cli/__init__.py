@@ -20,6 +20,7 @@ import warnings
 
 import click
 
+from evogait.cli import calibrate as calibrate_command
 from evogait.cli import drive, export, front, identify, live, repertoire, results, robust, run
 from evogait.cli.common import shown_value
 from evogait.errors import EvogaitError
@@ -73,6 +74,7 @@ for _command in (
     *front.COMMANDS,
     *repertoire.COMMANDS,
     *drive.COMMANDS,
+    *calibrate_command.COMMANDS,
 ):
     cli.add_command(_command)
 
