@@ -40,7 +40,18 @@ def fit_table(fit) -> str:  # noqa: ANN001 -- an identify.Fit (imported lazily)
     "--restarts", type=Number(int, 1, 100), default=3, show_default=True, help="CMA-ES runs."
 )
 @click.option(
-    "--max-evals", type=COUNT, default=300, show_default=True, help="Evaluations per restart."
+    "--max-evals",
+    type=COUNT,
+    default=None,
+    help="Evaluations per restart (default 300); with --per-servo, of each servo's global "
+    "search (default 64).",
+)
+@click.option(
+    "--per-servo",
+    is_flag=True,
+    help="Fit every servo on its own from `evogait calibrate` recordings (REC: the "
+    "calibrate folder or its servo_*.json files): dead time, stiffness, dead band, punch "
+    "and zero per servo, damping, strength and friction shared; with uncertainties.",
 )
 def identify(
     recordings: tuple[str, ...],
@@ -49,7 +60,8 @@ def identify(
     force: bool,
     seed: int,
     restarts: int,
-    max_evals: int,
+    max_evals: int | None,
+    per_servo: bool,
 ) -> None:
     """Fit servo and body parameters to recordings (REC: `evogait record` files).
 
@@ -75,6 +87,12 @@ def identify(
         save_robot_file,
     )
 
+    if per_servo:
+        from evogait.cli.identify_servos import identify_servos
+
+        identify_servos(recordings, out, force, seed, 64 if max_evals is None else max_evals)
+        return
+    max_evals = 300 if max_evals is None else max_evals
     check_output(out, force=force, inputs=recordings)  # before any work
     names = parse_params(params)
     if restarts < 1 or max_evals < 1:

@@ -37,3 +37,43 @@ def robot_file_of(fit: Fit, made_by: dict[str, Any]) -> RobotFile:
         "spread_over_restarts": spread,
     }
     return RobotFile(robot=p.name, servo=servo, body=body, made_by=provenance)
+
+
+def per_servo_robot_file(fit, made_by: dict[str, Any]) -> RobotFile:  # noqa: ANN001 -- a PerServoFit
+    """The robot file of a per-servo fit: every servo's table entries and the shared
+    fields in ``[servo]``, one sd per servo value in ``[uncertainty]``."""
+    from evogait.identify.per_servo import PER_SERVO
+
+    sv = fit.params.servo
+    servo: dict[str, Any] = {}
+    uncertainty: dict[str, Any] = {}
+    for coord, (table, _, _) in PER_SERVO.items():
+        servo[table] = [[int(i), float(v)] for i, v in getattr(sv, table)]
+        uncertainty[table] = [[int(i), float(f.sd[coord])] for i, f in sorted(fit.servos.items())]
+    for label in fit.shared_labels:
+        servo[label] = float(getattr(sv, label))
+    per = {
+        str(i): {
+            "error_before_ticks": float(f.error_before),
+            "error_after_ticks": float(f.error_after),
+            "samples": int(f.samples),
+            **({"not_shown": list(f.not_shown)} if f.not_shown else {}),
+        }
+        for i, f in sorted(fit.servos.items())
+    }
+    provenance = {
+        **made_by,
+        "method": "per servo: dead-time grid, CMA-ES, Levenberg-Marquardt; shared CMA-ES",
+        "error_before_ticks": float(fit.error_before),
+        "error_after_ticks": float(fit.error_after),
+        "replays": int(fit.evaluations),
+        "uncertainty": "one sd: Gauss-Newton at the fit, inflated for correlated residuals",
+        "servos": per,
+    }
+    return RobotFile(
+        robot=fit.params.name,
+        servo=servo,
+        body={},
+        uncertainty=uncertainty,
+        made_by=provenance,
+    )

@@ -11,6 +11,8 @@ box. A box bounds what a real AX-12 robot plausibly has (fact sheet section 5):
     backlash      servo.backlash_rad        0 .. 0.02 rad
     torso_com     body.torso_com_offset_m   x, y in -0.02 .. 0.02 m (z kept)
     floor_friction body.floor_friction      0.3 .. 1.5
+    strength      servo.stall_torque_nm     0.5 .. 1.5 x nominal (a unit's own strength;
+                                            it scales kp, damping, punch and the stall)
 """
 
 from __future__ import annotations
@@ -78,6 +80,9 @@ PARAMETERS: dict[str, Parameter] = {
     ),
     "friction": Parameter(
         "friction", ("frictionloss_nm",), (0.0,), (5.0,), *_servo("frictionloss_nm"), relative=True
+    ),
+    "strength": Parameter(
+        "strength", ("stall_torque_nm",), (0.5,), (1.5,), *_servo("stall_torque_nm"), relative=True
     ),
     "backlash": Parameter("backlash", ("backlash_rad",), (0.0,), (0.02,), *_servo("backlash_rad")),
     "torso_com": Parameter(

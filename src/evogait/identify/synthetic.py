@@ -170,3 +170,61 @@ class _sim:  # noqa: N801 -- a context manager: the caller's simulator or a new 
     def __exit__(self, *exc: object) -> None:
         if self.own:
             self.sim.close()
+
+
+SERVO_TEST_RATE_HZ = 400.0
+"""Reads per second of the one servo a calibration test samples: a read every 2.5 ms
+(a request and its 8-byte status packet, 1-2 ms at 1 Mbps with the USB latency timer
+at 1 ms, plus the wait for the next free slot between goal rows)."""
+
+
+def servo_test_recording(
+    rng: np.random.Generator,
+    truth: RobotParams,
+    servo_id: int,
+    *,
+    slopes: Sequence[int] | None = None,
+    moving_speed: int = 400,
+    rate_hz: float = SERVO_TEST_RATE_HZ,
+    noise_ticks: float = 1.0,
+    sim: Simulator | None = None,
+) -> Recording:
+    """What ``evogait calibrate`` records of servo ``servo_id`` on ``truth`` (robot hung
+    on the stand): the rows of ``servotest.servo_test`` sent at ``moving_speed``, only
+    that servo read, at ``rate_hz`` with a uniform read jitter of a quarter period,
+    rounded to whole ticks after +-``noise_ticks`` of uniform noise."""
+    from dataclasses import replace
+
+    from evogait.servotest import DEFAULT_SLOPES, servo_test
+
+    spec = get_robot(truth.name)
+    test = servo_test(DEFAULT_SLOPES if slopes is None else slopes)
+    ready = np.asarray(spec.ready_pose_ticks, dtype=int)
+    (col,) = spec.index(np.array([servo_id]))
+    goals = np.tile(ready, (len(test.offsets), 1))
+    goals[:, col] += test.offsets
+    period = 1.0 / rate_hz
+    t = np.arange(0.0, test.duration_s, period) + 0.002
+    t = t + rng.uniform(-0.25 * period, 0.25 * period, t.shape)
+    rec = Recording(
+        robot=truth.name,
+        kind="step",
+        servo_ids=tuple(spec.servo_ids),
+        sampled_ids=(int(servo_id),),
+        goal_t_s=test.times_s,
+        goal_ticks=goals,
+        goal_slope=test.slopes,
+        sample_t_s=np.sort(t)[:, None],
+        position_ticks=np.full((len(t), 1), 512),
+        mass_kg=truth.mass_kg,
+        settings={
+            "test": "servo",
+            "servo_id": int(servo_id),
+            "slopes": [int(s) for s in dict.fromkeys(test.slopes.tolist())],
+            "moving_speed": int(moving_speed),
+            "synthetic": True,
+        },
+    )
+    played = replace(truth, servo=replace(truth.servo, moving_speed=int(moving_speed)))
+    with _sim(sim) as s:
+        return _observe(rng, rec, played, noise_ticks, s)

@@ -1,0 +1,539 @@
+"""Identify each servo on its own: dead time, stiffness, dead band, punch and zero.
+
+Input: one calibration recording per servo (``evogait calibrate``: the robot on the
+stand, the servo stepped and chirped while the others hold, only it read). Each servo's
+five values are fitted to its own recording, the rest (the back-EMF damping, the rotor
+inertia, the gear friction) are shared by all servos and fitted to all recordings:
+
+    grid      every servo's dead time over LATENCY_GRID_S, the rest nominal
+    global    per servo, CMA-ES (pycma) over its five coordinates in the unit cube
+              of their boxes (``PER_SERVO``), from the grid's dead time
+    refine    per servo, Levenberg-Marquardt from the global stage's best
+    shared    the shared values (CMA-ES), every servo at its refined values
+    refine    per servo again, with the shared values fitted
+
+The global stage finds the basin (a dead time, a slow response and a wide dead band
+look alike to a local search); the refinement finds the bottom, which CMA-ES reaches
+only after many more evaluations (on a synthetic robot: 0.65 ticks RMS, the noise
+floor, after 12 iterations where 160 CMA-ES evaluations stayed at 1.1).
+
+The servos' searches run in lockstep: candidate k of every servo goes into one robot
+(each servo's own table entries), and one simulation of all the recordings (each
+recording moves only its own servo) scores every servo's candidate k on its own
+recording. A servo's candidate does move the others' holding pose a little; their
+errors are measured only on their own, moving, recording.
+
+Uncertainty. At the fitted values, the replay's residuals (ticks, every sample of the
+servo's recording) are differentiated by central differences (``STEPS``), and the
+covariance is the Gauss-Newton one, s^2 (J^T J)^-1 with s^2 the residual variance,
+inflated by (1 + rho) / (1 - rho) for the lag-1 autocorrelation rho of the residuals
+(correlated residuals carry less information than their count). A coordinate the
+recording does not move (a column of J near zero) is reported as not shown, with the
+standard deviation of a uniform over its box. The physics step (2.5 ms) also limits a
+dead time's resolution: its sd is at least dt / sqrt(12).
+
+Seeds: servo i's CMA-ES of round r uses pycma seed ``fit.pycma_seed(seed, 100 * r + i)``
+(servo index i in the robot's order); the shared fit ``fit.pycma_seed(seed, 99)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from evogait import units
+from evogait.errors import InputError
+from evogait.identify.fit import nominal_robot, pycma_seed
+from evogait.identify.replay import (
+    SETTLE_S,
+    UNSTABLE_PENALTY_TICKS,
+    Segment,
+    segment_params,
+    segments,
+)
+from evogait.identify.space import Space
+from evogait.recording import Recording, RecordingError
+from evogait.robot.params import RobotParams
+from evogait.sim.rollout import Simulator
+from evogait.sim.scenario import Scenario
+
+PER_SERVO: Mapping[str, tuple[str, float, float]] = {
+    "latency_s": ("joint_latencies_s", 0.0, 0.1),
+    "stiffness_scale": ("joint_stiffness_scales", 0.3, 2.5),
+    "margin_ticks": ("joint_margins_ticks", 0.0, 8.0),
+    "punch_scale": ("joint_punch_scales", 0.0, 4.0),
+    "zero_offset_ticks": ("joint_zero_offsets_ticks", -16.0, 16.0),
+}
+"""Per-servo coordinate -> (ServoParams table, lo, hi): the box each is searched in."""
+SHARED = ("strength", "damping", "friction")
+"""Shared parameters (``space.PARAMETERS`` names) fitted to every recording. The rotor
+inertia (armature) is not among them: on the stand a servo's load is mostly its own
+rotor, so scaling every torque and the inertia together replays the same; the inertia
+is held at its nominal value and the stiffnesses, punches and damping are found relative
+to it (the ratios between servos are what the recordings show)."""
+STEPS = {
+    "latency_s": 0.005,
+    "stiffness_scale": 0.05,
+    "margin_ticks": 0.5,
+    "punch_scale": 0.2,
+    "zero_offset_ticks": 0.5,
+}
+"""Central-difference half steps of the uncertainty, physical units (a latency step of
+two physics steps: a dead time moves the replay only in whole steps)."""
+POPSIZE = 8
+SIGMA0 = 0.2
+MIN_MOTION_TICKS = 4
+"""A recording whose servo moves less than this shows nothing (not powered, blocked)."""
+NOT_SHOWN = 1e-3
+"""A coordinate whose residual sensitivity (ticks per box width, RMS over samples) is
+below this is not shown by the recording."""
+
+
+@dataclass(frozen=True)
+class ServoFit:
+    """One servo's identified values."""
+
+    servo_id: int
+    values: dict[str, float]
+    """Per ``PER_SERVO`` coordinate, the fitted value."""
+    sd: dict[str, float]
+    """One standard deviation of each (module docstring)."""
+    not_shown: tuple[str, ...]
+    """Coordinates the recording could not show."""
+    error_before: float
+    """RMS error in ticks with the nominal servo (and nominal shared values)."""
+    error_after: float
+    samples: int
+
+
+@dataclass(frozen=True)
+class PerServoFit:
+    """What ``identify_per_servo`` found."""
+
+    servos: dict[int, ServoFit]
+    shared_labels: tuple[str, ...]
+    shared_nominal: np.ndarray
+    shared_fitted: np.ndarray
+    params: RobotParams
+    """The nominal robot with every fitted value (its per-servo tables filled)."""
+    error_before: float
+    error_after: float
+    evaluations: int
+    """Simulations of every recording."""
+
+
+def _moving_speed(rec: Recording) -> int:
+    speed = rec.settings.get("moving_speed", 0) if isinstance(rec.settings, Mapping) else 0
+    ok = isinstance(speed, int) and not isinstance(speed, bool) and 0 <= speed <= 1023
+    return int(speed) if ok else 0
+
+
+def check_servo_recordings(recordings: Sequence[Recording]) -> dict[int, Recording]:
+    """{servo ID: its recording}; InputError (one line naming the servo) for a recording
+    that reads another number of servos than one, a servo recorded twice, no motion or
+    a saturated reading."""
+    out: dict[int, Recording] = {}
+    for rec in recordings:
+        if rec.kind != "step" or len(rec.sampled_ids) != 1:
+            raise InputError(
+                "identify --per-servo: each recording must be one servo's calibration test "
+                f"(kind step, one servo read); got kind {rec.kind} reading {len(rec.sampled_ids)}"
+            )
+        (sid,) = rec.sampled_ids
+        if sid in out:
+            raise InputError(f"identify --per-servo: servo {sid} is recorded twice")
+        pos = np.asarray(rec.position_ticks, dtype=float)[:, 0]
+        if np.ptp(pos) < MIN_MOTION_TICKS:
+            raise InputError(
+                f"servo {sid}: its recording shows no motion (moved {np.ptp(pos):.0f} ticks): "
+                "is it powered, free to move and on the bus?"
+            )
+        if pos.min() <= 0 or pos.max() >= units.TICKS_MAX:
+            raise InputError(
+                f"servo {sid}: its recording is saturated (reads {pos.min():.0f}..{pos.max():.0f}"
+                " ticks, the end of the range): recalibrate its zero"
+            )
+        out[int(sid)] = rec
+    if not out:
+        raise InputError("identify --per-servo needs at least one servo's recording")
+    return out
+
+
+class _Replays:
+    """Every servo's segments, simulated together: per servo, its residuals in ticks."""
+
+    def __init__(self, sim: Simulator, recs: Mapping[int, Recording]):
+        self.sim = sim
+        self.ids = sorted(recs)
+        self.speed = {sid: _moving_speed(rec) for sid, rec in recs.items()}
+        self.segs: dict[int, list[Segment]] = {sid: segments(rec) for sid, rec in recs.items()}
+        self.calls = 0
+
+    def residuals(self, params: RobotParams) -> dict[int, np.ndarray]:
+        """Per servo, (simulated - recorded) in ticks over its samples (unreached samples
+        count UNSTABLE_PENALTY_TICKS)."""
+        self.calls += 1
+        groups: dict[tuple, list[tuple[int, int, Segment]]] = {}
+        for sid in self.ids:
+            for k, seg in enumerate(self.segs[sid]):
+                groups.setdefault((seg.slope, self.speed[sid]), []).append((sid, k, seg))
+        out: dict[int, list[np.ndarray]] = {sid: [] for sid in self.ids}
+        for (_, speed), items in groups.items():
+            robot = segment_params(items[0][2], params)
+            robot = replace(robot, servo=replace(robot.servo, moving_speed=speed))
+            sc = Scenario(
+                robot=robot,
+                num_cycles=1,
+                settle_s=SETTLE_S["step"],
+                record_dt=robot.sim_dt,
+                stop_on_fall=False,
+            )
+            trajs = self.sim.run([seg.gait for _, _, seg in items], sc)
+            for (sid, _, seg), traj in zip(items, trajs, strict=True):
+                q = traj.qpos[:, seg.sampled[0]]
+                sim_q = np.interp(seg.sample_t_s[:, 0], traj.time_s, q, right=np.nan)
+                diff = (sim_q - seg.position_rad[:, 0]) / units.RAD_PER_TICK
+                out[sid].append(np.where(np.isfinite(diff), diff, UNSTABLE_PENALTY_TICKS))
+        return {sid: np.concatenate(v) for sid, v in out.items()}
+
+
+def _rms(r: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(r**2))) if r.size else 0.0
+
+
+def with_servo_values(base: RobotParams, values: Mapping[int, Mapping[str, float]]) -> RobotParams:
+    """``base`` with each servo's ``PER_SERVO`` values in its tables (others unchanged)."""
+    servo = base.servo
+    tables = {}
+    for coord, (table, _, _) in PER_SERVO.items():
+        own = dict(getattr(servo, table))
+        for sid, v in values.items():
+            own[int(sid)] = float(v[coord])
+        tables[table] = tuple(sorted(own.items()))
+    return replace(base, servo=replace(servo, **tables))
+
+
+def nominal_values(base: RobotParams, servo_id: int) -> dict[str, float]:
+    """The ``PER_SERVO`` values ``base`` gives servo ``servo_id``."""
+    sv = base.servo
+    return {
+        "latency_s": sv.latency_of(servo_id),
+        "stiffness_scale": dict(sv.joint_stiffness_scales).get(servo_id, 1.0),
+        "margin_ticks": float(sv.margin_ticks_of(servo_id)),
+        "punch_scale": dict(sv.joint_punch_scales).get(servo_id, 1.0),
+        "zero_offset_ticks": sv.zero_offset_ticks_of(servo_id),
+    }
+
+
+_LO = np.array([lo for _, lo, _ in PER_SERVO.values()])
+_HI = np.array([hi for _, _, hi in PER_SERVO.values()])
+_COORDS = tuple(PER_SERVO)
+
+
+def _to_values(x: np.ndarray) -> dict[str, float]:
+    v = _LO + np.clip(x, 0.0, 1.0) * (_HI - _LO)
+    return dict(zip(_COORDS, (float(a) for a in v), strict=True))
+
+
+def _to_unit(values: Mapping[str, float]) -> np.ndarray:
+    v = np.array([values[c] for c in _COORDS])
+    return np.clip((v - _LO) / (_HI - _LO), 0.0, 1.0)
+
+
+LATENCY_GRID_S = tuple(np.round(np.arange(0.0, 0.1001, 0.005), 4))
+"""Dead times tried for every servo at once before its first search (s)."""
+
+
+def _latency_grid(
+    replays: _Replays, shared: RobotParams, start: Mapping[int, Mapping[str, float]]
+) -> dict[int, dict[str, float]]:
+    """``start`` with each servo's dead time set to the best of LATENCY_GRID_S (the
+    search's start: a dead time and a slow response look alike to a local search)."""
+    best = {sid: (math.inf, start[sid]["latency_s"]) for sid in replays.ids}
+    for lat in LATENCY_GRID_S:
+        cand = {sid: {**start[sid], "latency_s": float(lat)} for sid in replays.ids}
+        res = replays.residuals(with_servo_values(shared, cand))
+        for sid in replays.ids:
+            e = _rms(res[sid])
+            if e < best[sid][0]:
+                best[sid] = (e, float(lat))
+    return {sid: {**start[sid], "latency_s": best[sid][1]} for sid in replays.ids}
+
+
+def _per_servo_round(
+    replays: _Replays,
+    shared: RobotParams,
+    start: Mapping[int, Mapping[str, float]],
+    seed: int,
+    rnd: int,
+    max_evals: int,
+    progress: Callable[[str], None],
+) -> tuple[dict[int, dict[str, float]], dict[int, float]]:
+    """Lockstep CMA-ES of every servo from ``start`` (module docstring)."""
+    import cma
+
+    ids = replays.ids
+    best = {sid: (math.inf, _to_unit(start[sid])) for sid in ids}
+    es = {}
+    for i, sid in enumerate(ids):
+        opts = {
+            "seed": pycma_seed(seed, 100 * rnd + i),
+            "bounds": [0.0, 1.0],
+            "popsize": POPSIZE,
+            "maxfevals": max_evals,
+            "verbose": -9,
+            "tolfun": 1e-3,
+        }
+        es[sid] = cma.CMAEvolutionStrategy(list(best[sid][1]), SIGMA0, opts)
+    generation = 0
+    while any(not e.stop() for e in es.values()):
+        generation += 1
+        active = [sid for sid in ids if not es[sid].stop()]
+        asked = {sid: es[sid].ask() for sid in active}
+        errors: dict[int, list[float]] = {sid: [] for sid in active}
+        for k in range(POPSIZE):
+            cand = {sid: _to_values(best[sid][1]) for sid in ids}
+            for sid in active:
+                cand[sid] = _to_values(np.asarray(asked[sid][k]))
+            res = replays.residuals(with_servo_values(shared, cand))
+            for sid in active:
+                e = _rms(res[sid])
+                errors[sid].append(e)
+                if e < best[sid][0]:
+                    best[sid] = (e, np.clip(np.asarray(asked[sid][k]), 0.0, 1.0))
+        for sid in active:
+            es[sid].tell(asked[sid], errors[sid])
+        worst = max(best[s][0] for s in ids)
+        progress(
+            f"round {rnd}: generation {generation}, {len(active)} servos searching, "
+            f"worst servo {worst:.2f} ticks RMS"
+        )
+    return {sid: _to_values(best[sid][1]) for sid in ids}, {sid: best[sid][0] for sid in ids}
+
+
+LM_STEPS = {**{c: STEPS[c] for c in STEPS}, "latency_s": 0.0025}
+"""Forward-difference steps of the Levenberg-Marquardt refinement (a dead time: one
+physics step)."""
+
+
+def _lm_refine(
+    replays: _Replays,
+    shared: RobotParams,
+    values: Mapping[int, Mapping[str, float]],
+    iterations: int,
+    progress: Callable[[str], None],
+) -> tuple[dict[int, dict[str, float]], dict[int, float]]:
+    """Levenberg-Marquardt of every servo at once: one replay of all recordings per
+    coordinate gives every servo's Jacobian column (each servo's recording moves only
+    it), so an iteration costs len(PER_SERVO) + 2 replays for all the servos. Within
+    the boxes (a step is clipped to them); a step that does not lower a servo's error is
+    not taken and that servo's damping grows."""
+    ids = replays.ids
+    x = {sid: dict(values[sid]) for sid in ids}
+    res = replays.residuals(with_servo_values(shared, x))
+    err = {sid: _rms(res[sid]) for sid in ids}
+    lam = dict.fromkeys(ids, 1e-2)
+    for it in range(iterations):
+        cols: dict[int, list[np.ndarray]] = {sid: [] for sid in ids}
+        for coord, (_, _lo, hi) in PER_SERVO.items():
+            h = LM_STEPS[coord]
+            moved = {}
+            for sid in ids:
+                v = x[sid][coord]
+                moved[sid] = {**x[sid], coord: v + h if v + h <= hi else v - h}
+            rp = replays.residuals(with_servo_values(shared, moved))
+            for sid in ids:
+                dv = moved[sid][coord] - x[sid][coord]
+                cols[sid].append((rp[sid] - res[sid]) / dv)
+        trial = {}
+        for sid in ids:
+            j = np.stack(cols[sid], axis=1)
+            a = j.T @ j
+            g = j.T @ res[sid]
+            step = np.linalg.solve(a + lam[sid] * np.diag(np.diag(a) + 1e-9), -g)
+            trial[sid] = {
+                c: float(np.clip(x[sid][c] + d, PER_SERVO[c][1], PER_SERVO[c][2]))
+                for c, d in zip(_COORDS, step, strict=True)
+            }
+        rt = replays.residuals(with_servo_values(shared, trial))
+        for sid in ids:
+            e = _rms(rt[sid])
+            if e < err[sid]:
+                x[sid], err[sid], lam[sid] = trial[sid], e, max(lam[sid] / 3, 1e-6)
+            else:
+                lam[sid] = min(lam[sid] * 4, 1e6)
+        res = replays.residuals(with_servo_values(shared, x))
+        worst = max(err.values())
+        progress(f"refine: iteration {it + 1}/{iterations}, worst servo {worst:.2f} ticks RMS")
+    return x, err
+
+
+def _shared_fit(
+    replays: _Replays,
+    base: RobotParams,
+    values: Mapping[int, Mapping[str, float]],
+    seed: int,
+    max_evals: int,
+    progress: Callable[[str], None],
+) -> tuple[Space, np.ndarray]:
+    """CMA-ES of the shared parameters on every recording, the servos at ``values``."""
+    import cma
+
+    space = Space(SHARED, base)
+    x0 = space.to_unit(space.values(base))
+
+    def total(x: np.ndarray) -> float:
+        p = with_servo_values(space.apply(space.from_unit(x)), values)
+        res = replays.residuals(p)
+        return _rms(np.concatenate(list(res.values())))
+
+    best = (total(x0), x0)
+    opts = {
+        "seed": pycma_seed(seed, 99),
+        "bounds": [0.0, 1.0],
+        "maxfevals": max_evals,
+        "verbose": -9,
+        "tolfun": 1e-3,
+    }
+    es = cma.CMAEvolutionStrategy(list(x0), SIGMA0, opts)
+    while not es.stop():
+        xs = es.ask()
+        errs = [total(np.clip(np.asarray(x), 0, 1)) for x in xs]
+        for x, e in zip(xs, errs, strict=True):
+            if e < best[0]:
+                best = (e, np.clip(np.asarray(x), 0, 1))
+        es.tell(xs, errs)
+        progress(f"shared: {es.result.evaluations} evaluations, best {best[0]:.2f} ticks RMS")
+    return space, space.from_unit(best[1])
+
+
+def _uncertainty(
+    replays: _Replays,
+    shared: RobotParams,
+    values: Mapping[int, Mapping[str, float]],
+    residual: Mapping[int, np.ndarray],
+) -> tuple[dict[int, dict[str, float]], dict[int, tuple[str, ...]]]:
+    """Per servo, the sd of each coordinate and the coordinates not shown."""
+    jac: dict[int, list[np.ndarray]] = {sid: [] for sid in replays.ids}
+    for coord, (_, lo, hi) in PER_SERVO.items():
+        h = STEPS[coord]
+        plus, minus = {}, {}
+        for sid in replays.ids:
+            v = values[sid][coord]
+            up, down = min(hi, v + h), max(lo, v - h)
+            plus[sid] = {**values[sid], coord: up}
+            minus[sid] = {**values[sid], coord: down}
+        rp = replays.residuals(with_servo_values(shared, plus))
+        rm = replays.residuals(with_servo_values(shared, minus))
+        for sid in replays.ids:
+            width = plus[sid][coord] - minus[sid][coord]
+            jac[sid].append((rp[sid] - rm[sid]) / width if width > 0 else np.zeros_like(rp[sid]))
+    dt = shared.sim_dt
+    sds, hidden = {}, {}
+    for sid in replays.ids:
+        r = residual[sid]
+        j = np.stack(jac[sid], axis=1)
+        n, p = j.shape
+        box = _HI - _LO
+        shown = np.sqrt(np.mean(j**2, axis=0)) * box > NOT_SHOWN
+        s2 = float(np.sum(r**2)) / max(n - p, 1)
+        rho = float(np.corrcoef(r[:-1], r[1:])[0, 1]) if n > 2 and np.std(r) > 0 else 0.0
+        rho = min(max(rho, 0.0), 0.99)
+        inflate = (1 + rho) / (1 - rho)
+        sd = box / math.sqrt(12.0)  # not shown: a uniform over the box
+        if shown.any():
+            js = j[:, shown]
+            cov = np.linalg.pinv(js.T @ js) * s2 * inflate
+            sd = sd.copy()
+            sd[shown] = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        out = dict(zip(_COORDS, (float(x) for x in sd), strict=True))
+        out["latency_s"] = max(out["latency_s"], dt / math.sqrt(12.0))
+        sds[sid] = out
+        hidden[sid] = tuple(c for c, ok in zip(_COORDS, shown, strict=True) if not ok)
+    return sds, hidden
+
+
+def identify_per_servo(
+    recordings: Sequence[Recording],
+    *,
+    seed: int = 0,
+    max_evals: int = 64,
+    lm_iterations: int = 12,
+    shared_evals: int = 30,
+    nominal: RobotParams | None = None,
+    num_threads: int | None = None,
+    progress_fn: Callable[[str], None] | None = None,
+) -> PerServoFit:
+    """Fit every servo's ``PER_SERVO`` values and the ``SHARED`` ones (module docstring).
+
+    Args:
+      recordings: one calibration recording per servo (``check_servo_recordings``).
+      seed: root of the searches' seeds.
+      max_evals: CMA-ES evaluations per servo (the global stage).
+      lm_iterations: Levenberg-Marquardt iterations of each refinement.
+      shared_evals: CMA-ES evaluations of the shared fit.
+      nominal: the robot to start from (None: the recordings' robot at their mass).
+      num_threads: simulator threads (None: one per core); never changes a result.
+      progress_fn: told one line per generation.
+    """
+    if max_evals < 1 or shared_evals < 0 or lm_iterations < 0:
+        raise InputError("`max_evals` must be >= 1, `shared_evals` and `lm_iterations` >= 0")
+    recs = check_servo_recordings(recordings)
+    base = nominal or nominal_robot(list(recs.values()))
+    progress = progress_fn or (lambda _line: None)
+    with Simulator(num_threads=num_threads) as sim:
+        replays = _Replays(sim, recs)
+        start = {sid: nominal_values(base, sid) for sid in replays.ids}
+        before = replays.residuals(with_servo_values(base, start))
+        start = _latency_grid(replays, base, start)
+        values, _ = _per_servo_round(replays, base, start, seed, 1, max_evals, progress)
+        values, _ = _lm_refine(replays, base, values, lm_iterations, progress)
+        space, shared_x = Space(SHARED, base), Space(SHARED, base).values(base)
+        shared = base
+        if shared_evals > 0:
+            space, shared_x = _shared_fit(replays, base, values, seed, shared_evals, progress)
+            shared = space.apply(shared_x)
+            values, _ = _lm_refine(replays, shared, values, lm_iterations, progress)
+        params = with_servo_values(shared, values)
+        after = replays.residuals(params)
+        progress("uncertainty: 10 replays of every recording")
+        sds, hidden = _uncertainty(replays, shared, values, after)
+        calls = replays.calls
+    servos = {
+        sid: ServoFit(
+            servo_id=sid,
+            values=values[sid],
+            sd=sds[sid],
+            not_shown=hidden[sid],
+            error_before=_rms(before[sid]),
+            error_after=_rms(after[sid]),
+            samples=int(after[sid].size),
+        )
+        for sid in sorted(recs)
+    }
+    return PerServoFit(
+        servos=servos,
+        shared_labels=tuple(space.labels),
+        shared_nominal=space.values(base),
+        shared_fitted=np.asarray(shared_x, dtype=float),
+        params=params,
+        error_before=_rms(np.concatenate(list(before.values()))),
+        error_after=_rms(np.concatenate(list(after.values()))),
+        evaluations=calls,
+    )
+
+
+__all__ = [
+    "PER_SERVO",
+    "SHARED",
+    "PerServoFit",
+    "RecordingError",
+    "ServoFit",
+    "check_servo_recordings",
+    "identify_per_servo",
+    "nominal_values",
+    "with_servo_values",
+]
