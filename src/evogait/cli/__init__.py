@@ -2,8 +2,8 @@
 
 The one click group ``cli`` holds the commands of ``run`` (model, simulate, evolve,
 resume), ``robust`` (robustness), ``results`` (report, compare, video, plot, view),
-``export`` (export, import), ``live`` (play, record, pose), ``identify`` (identify) and
-``front`` (front). Errors
+``export`` (export, import), ``live`` (play, record, pose), ``identify`` (identify),
+``front`` (front) and ``trials`` (trials). Errors
 map to exit statuses here only: bad input (any ``EvogaitError``, a failed write, a bad
 option) gives one line ``evogait: error: ...`` on stderr and status 2, Ctrl-C status
 130; never a traceback.
@@ -22,6 +22,7 @@ import click
 
 from evogait.cli import calibrate as calibrate_command
 from evogait.cli import drive, export, front, identify, live, repertoire, results, robust, run
+from evogait.cli import trials as trials_cli
 from evogait.cli.common import shown_value
 from evogait.errors import EvogaitError
 
@@ -75,6 +76,7 @@ for _command in (
     *repertoire.COMMANDS,
     *drive.COMMANDS,
     *calibrate_command.COMMANDS,
+    *trials_cli.COMMANDS,
 ):
     cli.add_command(_command)
 
