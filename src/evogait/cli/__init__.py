@@ -20,6 +20,7 @@ import warnings
 
 import click
 
+from evogait.cli import adapt as adapt_command
 from evogait.cli import calibrate as calibrate_command
 from evogait.cli import drive, export, front, identify, live, repertoire, results, robust, run
 from evogait.cli import trials as trials_cli
@@ -75,6 +76,7 @@ for _command in (
     *front.COMMANDS,
     *repertoire.COMMANDS,
     *drive.COMMANDS,
+    *adapt_command.COMMANDS,
     *calibrate_command.COMMANDS,
     *trials_cli.COMMANDS,
 ):

@@ -9,6 +9,8 @@ inertia, the gear friction) are shared by all servos and fitted to all recording
     global    per servo, CMA-ES (pycma) over its five coordinates in the unit cube
               of their boxes (``PER_SERVO``), from the grid's dead time
     refine    per servo, Levenberg-Marquardt from the global stage's best
+    grid      every servo's dead band over MARGIN_GRID_TICKS (kept only where it
+              lowers the servo's error), then refine again
     shared    the shared values (CMA-ES), every servo at its refined values
     refine    per servo again, with the shared values fitted
 
@@ -68,7 +70,7 @@ PER_SERVO: Mapping[str, tuple[str, float, float]] = {
     "zero_offset_ticks": ("joint_zero_offsets_ticks", -16.0, 16.0),
 }
 """Per-servo coordinate -> (ServoParams table, lo, hi): the box each is searched in."""
-SHARED = ("strength", "damping", "friction")
+SHARED = ("strength", "damping", "friction", "armature")
 """Shared parameters (``space.PARAMETERS`` names) fitted to every recording. The rotor
 inertia (armature) is not among them: on the stand a servo's load is mostly its own
 rotor, so scaling every torque and the inertia together replays the same; the inertia
@@ -83,6 +85,8 @@ STEPS = {
 }
 """Central-difference half steps of the uncertainty, physical units (a latency step of
 two physics steps: a dead time moves the replay only in whole steps)."""
+SHARED_CYCLES = 1
+"""Shared fit + refinement cycles (the second starts from the first's shared values)."""
 POPSIZE = 8
 SIGMA0 = 0.2
 MIN_MOTION_TICKS = 4
@@ -247,20 +251,29 @@ LATENCY_GRID_S = tuple(np.round(np.arange(0.0, 0.1001, 0.005), 4))
 """Dead times tried for every servo at once before its first search (s)."""
 
 
-def _latency_grid(
-    replays: _Replays, shared: RobotParams, start: Mapping[int, Mapping[str, float]]
+MARGIN_GRID_TICKS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
+"""Dead bands tried for every servo at once after the first refinement (ticks)."""
+
+
+def _grid(
+    replays: _Replays,
+    shared: RobotParams,
+    start: Mapping[int, Mapping[str, float]],
+    coord: str,
+    grid: Sequence[float],
 ) -> dict[int, dict[str, float]]:
-    """``start`` with each servo's dead time set to the best of LATENCY_GRID_S (the
-    search's start: a dead time and a slow response look alike to a local search)."""
-    best = {sid: (math.inf, start[sid]["latency_s"]) for sid in replays.ids}
-    for lat in LATENCY_GRID_S:
-        cand = {sid: {**start[sid], "latency_s": float(lat)} for sid in replays.ids}
+    """``start`` with each servo's ``coord`` set to the best of ``grid`` and of its own
+    value, every servo at once (one replay per grid value)."""
+    res = replays.residuals(with_servo_values(shared, start))
+    best = {sid: (_rms(res[sid]), start[sid][coord]) for sid in replays.ids}
+    for value in grid:
+        cand = {sid: {**start[sid], coord: float(value)} for sid in replays.ids}
         res = replays.residuals(with_servo_values(shared, cand))
         for sid in replays.ids:
             e = _rms(res[sid])
             if e < best[sid][0]:
-                best[sid] = (e, float(lat))
-    return {sid: {**start[sid], "latency_s": best[sid][1]} for sid in replays.ids}
+                best[sid] = (e, float(value))
+    return {sid: {**start[sid], coord: best[sid][1]} for sid in replays.ids}
 
 
 def _per_servo_round(
@@ -374,16 +387,18 @@ def _lm_refine(
 def _shared_fit(
     replays: _Replays,
     base: RobotParams,
+    start: RobotParams,
     values: Mapping[int, Mapping[str, float]],
     seed: int,
     max_evals: int,
     progress: Callable[[str], None],
 ) -> tuple[Space, np.ndarray]:
-    """CMA-ES of the shared parameters on every recording, the servos at ``values``."""
+    """CMA-ES of the shared parameters on every recording, the servos at ``values``, in
+    the boxes about ``base``'s values, from ``start``'s."""
     import cma
 
     space = Space(SHARED, base)
-    x0 = space.to_unit(space.values(base))
+    x0 = space.to_unit(space.values(start))
 
     def total(x: np.ndarray) -> float:
         p = with_servo_values(space.apply(space.from_unit(x)), values)
@@ -462,7 +477,7 @@ def identify_per_servo(
     seed: int = 0,
     max_evals: int = 64,
     lm_iterations: int = 12,
-    shared_evals: int = 30,
+    shared_evals: int = 40,
     nominal: RobotParams | None = None,
     num_threads: int | None = None,
     progress_fn: Callable[[str], None] | None = None,
@@ -488,13 +503,17 @@ def identify_per_servo(
         replays = _Replays(sim, recs)
         start = {sid: nominal_values(base, sid) for sid in replays.ids}
         before = replays.residuals(with_servo_values(base, start))
-        start = _latency_grid(replays, base, start)
+        start = _grid(replays, base, start, "latency_s", LATENCY_GRID_S)
         values, _ = _per_servo_round(replays, base, start, seed, 1, max_evals, progress)
+        values, _ = _lm_refine(replays, base, values, lm_iterations, progress)
+        values = _grid(replays, base, values, "margin_ticks", MARGIN_GRID_TICKS)
         values, _ = _lm_refine(replays, base, values, lm_iterations, progress)
         space, shared_x = Space(SHARED, base), Space(SHARED, base).values(base)
         shared = base
-        if shared_evals > 0:
-            space, shared_x = _shared_fit(replays, base, values, seed, shared_evals, progress)
+        for cycle in range(SHARED_CYCLES if shared_evals > 0 else 0):
+            space, shared_x = _shared_fit(
+                replays, base, shared, values, seed + cycle, shared_evals, progress
+            )
             shared = space.apply(shared_x)
             values, _ = _lm_refine(replays, shared, values, lm_iterations, progress)
         params = with_servo_values(shared, values)

@@ -113,12 +113,15 @@ class RandomiseConfig(Section):
     servo_stiffness_scale: _interval(0.1, 10.0) = (1.0, 1.0)
     """Per servo, a factor on its stiffness (on top of ``stiffness_scale``): units differ;
     the one measured servo leaves kp at slope 32 anywhere in 9-18 N m/rad [V]/[E]."""
-    servo_latency_s: _interval(0.0, 0.2) = (0.0, 0.0)
+    servo_latency_s: _interval(-0.2, 0.2) = (0.0, 0.0)
     """Per servo, its delay beyond the common ``latency_s`` (s): a spread of latencies
-    shifts the servos against one another (measured 17.4-50.2 ms over units [V])."""
-    servo_deadband_ticks: _interval(0.0, 32.0) = (0.0, 0.0)
+    shifts the servos against one another (measured 17.4-50.2 ms over units [V]). It may
+    be negative (an identified servo's error either way, ``adapt.ranges``); a servo's
+    latency is never below 0 (the sampler clamps it)."""
+    servo_deadband_ticks: _interval(-32.0, 32.0) = (0.0, 0.0)
     """Per servo, dead band beyond the compliance margin, in ticks (a unit's own play at
-    the potentiometer) [E]."""
+    the potentiometer) [E]. It may be negative (around an identified band); a servo's
+    band is never below 0 (the sampler clamps it)."""
     servo_punch_scale: _interval(0.0, 10.0) = (1.0, 1.0)
     """Per servo, a factor on its punch torque (how hard its motor starts) [E]."""
     servo_zero_offset_ticks: _interval(-64.0, 64.0) = (0.0, 0.0)

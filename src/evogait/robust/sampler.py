@@ -110,8 +110,10 @@ def _per_servo(base: RobotParams, servo: ServoParams, values: dict[str, Any]) ->
     Each per-servo value combines with the base robot's own unit: stiffness and punch
     factors multiply its factor, the dead band adds to its margin, the zero offset to its
     offset, and the extra latency to its latency, which keeps its distance from the
-    common latency when that is drawn. A table keeps only the servos that differ from
-    the model's servo. RangesError (one line) for a servo ID the robot does not have.
+    common latency when that is drawn (and is the unit's own latency exactly, plus the
+    draw, when the common latency is not). A latency or dead band that a negative draw
+    takes below 0 is 0. A table keeps only the servos that differ from the model's
+    servo. RangesError (one line) for a servo ID the robot does not have.
     """
     ids = base.spec.servo_ids
     got = {name: dict(values.get(name, ())) for name in SERVO_PARAMETERS}
@@ -128,23 +130,32 @@ def _per_servo(base: RobotParams, servo: ServoParams, values: dict[str, Any]) ->
     stiff, late = got["servo_stiffness_scale"], got["servo_latency_s"]
     dead, punch = got["servo_deadband_ticks"], got["servo_punch_scale"]
     zero = got["servo_zero_offset_ticks"]
+
+    def latency(i: int) -> float:
+        if servo.latency_s == b.latency_s:  # the common latency kept: each unit's own exactly
+            return _clamped(b.latency_of(i) + late.get(i, 0.0))
+        return _clamped(servo.latency_s + (b.latency_of(i) - b.latency_s) + late.get(i, 0.0))
+
     return replace(
         servo,
         joint_stiffness_scales=table(
             lambda i: _factor(b.joint_stiffness_scales, i) * stiff.get(i, 1.0), 1.0
         ),
-        joint_latencies_s=table(
-            lambda i: servo.latency_s + (b.latency_of(i) - b.latency_s) + late.get(i, 0.0),
-            servo.latency_s,
-        ),
+        joint_latencies_s=table(latency, servo.latency_s),
         joint_margins_ticks=table(
-            lambda i: b.margin_ticks_of(i) + dead.get(i, 0.0), servo.compliance_margin
+            lambda i: _clamped(b.margin_ticks_of(i) + dead.get(i, 0.0)), servo.compliance_margin
         ),
         joint_punch_scales=table(
             lambda i: _factor(b.joint_punch_scales, i) * punch.get(i, 1.0), 1.0
         ),
         joint_zero_offsets_ticks=table(lambda i: b.zero_offset_ticks_of(i) + zero.get(i, 0.0), 0.0),
     )
+
+
+def _clamped(value: float) -> float:
+    """``value``, or 0 where it is negative: a latency or a dead band is never below 0
+    (a negative per-servo range around an identified unit may reach below)."""
+    return value if value >= 0 else 0.0
 
 
 def _factor(pairs: tuple[tuple[int, float], ...], servo_id: int) -> float:
