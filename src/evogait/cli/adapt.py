@@ -198,14 +198,16 @@ def _done_line(job: dict) -> str:
     if not score:
         return f"{what}: compensated, not searched -> {job['adapted']}"
 
-    def speed(d: dict) -> str:
-        return f"{100 * d['speed_m_s']:.1f} +- {100 * d['speed_sd_m_s']:.1f} cm/s"
+    def of(d: dict) -> str:
+        fit = "n/a" if d["fitness"] is None else f"{d['fitness']:+.4f}"
+        return (
+            f"fitness {fit}, forward {100 * d['speed_m_s']:.1f} +- "
+            f"{100 * d['speed_sd_m_s']:.1f} cm/s, fell {d['fall_rate']:.0%}"
+        )
 
     return (
         f"{what}: {job['generations']} generations; on {score['trials']} residual trials "
-        f"start {speed(score['start'])}, adapted {speed(score['result'])} "
-        f"(fall rate {score['start']['fall_rate']:.0%} -> {score['result']['fall_rate']:.0%})"
-        f" -> {job['adapted']}"
+        f"start {of(score['start'])}; adapted {of(score['result'])} -> {job['adapted']}"
     )
 
 
