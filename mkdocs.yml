@@ -98,6 +98,7 @@ nav:
   - Real robot:
       - On the real robot: hardware.md
       - Identification: identification.md
+      - Your robot: your_robot.md
       - Driving: driving.md
   - Code:
       - Source layout: layout.md

@@ -5,7 +5,9 @@ the fittable parameters and their boxes, ``fit`` runs CMA-ES (a bounded 1-D sear
 one coordinate), ``robotfile`` writes the result as a robot file, ``synthetic`` makes
 recordings of a robot with known parameters.
 
-May import: ``recording``, ``sim``, ``robot``, ``errors``; never ``live`` (it fits
+``per_servo`` fits each servo of a calibration (one recording per servo) on its own.
+
+May import: ``recording``, ``servotest``, ``sim``, ``robot``, ``errors``; never ``live`` (it fits
 recordings, it does not make them), ``evolve``, ``cli``.
 """
 
