@@ -8,7 +8,9 @@ stiffness, dead band, punch and zero; the floor, battery, start pose and goal no
 their nominal values (those vary from trial to trial, below). On that robot, in order:
 
   calibrate   ``identify.synthetic.servo_test_recording`` of all 18 servos: the rows
-              ``evogait calibrate`` sends, a read every 2.5 ms, +-1 tick noise, whole ticks
+              ``evogait calibrate`` sends, a read every 2.5 ms, +-1 tick noise, whole
+              ticks, at the compliance slope the robot's gaits play at (the field draws
+              16, 32 or 64: ``calibrate --slopes S``)
   identify    ``identify_per_servo`` (as ``evogait identify --per-servo``) -> robot.toml
   adapt       ``evogait adapt fast --robot robot.toml --mass M --generations G`` (the
               robot's mass as an owner weighs it; compensation on)
@@ -36,7 +38,7 @@ best candidate's, and where the stop rule stopped.
 Every stage writes into OUT/robot_<r>/ and is skipped when its result is there (a rerun
 goes on where the last stopped). Run:
   python benchmarks/your_robot.py --out runs/your_robot [--robots 0,1,2,3,4]
-      [--generations 12] [--trials 100] [--duration 20] [--workers 2]
+      [--generations 36] [--trials 100] [--duration 20] [--workers 2] [--plot FILE.png]
 """
 
 from __future__ import annotations
@@ -89,23 +91,25 @@ def log(text: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {text}", file=sys.stderr, flush=True)
 
 
-def calibrate(truth, folder: Path, r: int) -> list:  # noqa: ANN001
+def calibrate(truth, folder: Path, r: int, servos: list[int] | None = None) -> list:  # noqa: ANN001
     from evogait.identify.synthetic import servo_test_recording
     from evogait.recording import load_recording, save_recording
     from evogait.sim.rollout import Simulator
 
     folder.mkdir(parents=True, exist_ok=True)
-    ids = truth.spec.servo_ids
+    ids = servos or truth.spec.servo_ids
     paths = [folder / f"servo_{i:02d}.json" for i in ids]
     if not all(p.exists() for p in paths):
         rng = np.random.default_rng([r, 7])
         with Simulator(1) as sim:
+            slopes = (truth.servo.compliance_slope,)  # the slope its gaits play at
             for sid, path in zip(ids, paths, strict=True):
-                save_recording(servo_test_recording(rng, truth, sid, sim=sim), path)
+                rec = servo_test_recording(rng, truth, sid, slopes=slopes, sim=sim)
+                save_recording(rec, path)
     return [load_recording(p) for p in paths]
 
 
-def identify(recs, truth, out: Path, r: int, workers: int) -> tuple[Path, dict]:  # noqa: ANN001
+def identify(recs, truth, out: Path, r: int, args) -> tuple[Path, dict]:  # noqa: ANN001
     from evogait.identify.per_servo import identify_per_servo
     from evogait.identify.robotfile import per_servo_robot_file
     from evogait.robot.file import save_robot_file
@@ -114,13 +118,16 @@ def identify(recs, truth, out: Path, r: int, workers: int) -> tuple[Path, dict]:
     if path.exists() and info.exists():
         return path, json.loads(info.read_text())
     t0 = time.perf_counter()
-    fit = identify_per_servo(recs, seed=r, num_threads=workers, progress_fn=None)
+    budget = {} if args.identify_evals is None else {
+        "max_evals": args.identify_evals, "lm_iterations": 2, "shared_evals": 0
+    }  # fmt: skip
+    fit = identify_per_servo(recs, seed=r, num_threads=args.workers, progress_fn=None, **budget)
     wall = time.perf_counter() - t0
     made_by = {"command": f"benchmarks/your_robot.py: robot {r}", "recordings": "calibration/"}
     save_robot_file(per_servo_robot_file(fit, made_by), path)
     sv, fv = truth.servo, fit.params.servo
     rows = []
-    for sid in truth.spec.servo_ids:
+    for sid in sorted(fit.servos):
         f = fit.servos[sid]
         rows.append(
             {
@@ -176,6 +183,7 @@ def adapt(robot_file: Path, truth, out: Path, r: int, args) -> Path:  # noqa: AN
         sys.executable, "-m", "evogait.cli", "adapt", "fast", "--robot", str(robot_file),
         "--mass", f"{truth.mass_kg:.6f}", "--generations", str(args.generations),
         "--seed", str(r), "--out", str(folder), "--workers", str(args.workers),
+        *args.adapt_args.split(),
     ]  # fmt: skip
     log("adapt: " + " ".join(cmd[2:]))
     t0 = time.perf_counter()
@@ -280,9 +288,10 @@ def one_robot(r: int, args) -> dict:  # noqa: ANN001
     out.mkdir(parents=True, exist_ok=True)
     truth = true_robot(r)
     log(f"robot {r}: mass {truth.mass_kg:.3f} kg; calibrate")
-    recs = calibrate(truth, out / "calibration", r)
+    servos = [int(x) for x in args.servos.split(",")] if args.servos else None
+    recs = calibrate(truth, out / "calibration", r, servos)
     log(f"robot {r}: identify")
-    robot_file, ident = identify(recs, truth, out, r, args.workers)
+    robot_file, ident = identify(recs, truth, out, r, args)
     identified = load_robot_file(robot_file).params(truth.mass_kg)
     folder = adapt(robot_file, truth, out, r, args)
     fast = load_gait("fast")
@@ -350,7 +359,7 @@ def table(results: list[dict]) -> str:
         )
     lines.append("")
     lines.append(
-        "identification (share of 18 servos within the bar; worst error)   "
+        "identification (share of the servos within the bar; worst error)   "
         "dead time <= 3 ms    stiffness <= 10 % (relative to the robot's common factor)"
         "    dead band <= 0.5 tick   error ticks RMS"
     )
@@ -377,6 +386,43 @@ def table(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def plot(results: list[dict], path: Path) -> Path:
+    """Per robot, each gait's median speed (bar) and p10 (tick), the bar's 1.3x the stock
+    walk's median marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [x["gait"] for x in results[0]["rows"]]
+    colours = ["#9e9e9e", "#cfcfcf", "#5b8cc9", "#9fc0e8", "#d9822b"]
+    fig, ax = plt.subplots(figsize=(9, 4.2))
+    width = 0.8 / len(names)
+    for k, name in enumerate(names):
+        xs, med, p10 = [], [], []
+        for i, res in enumerate(results):
+            row = next(x for x in res["rows"] if x["gait"] == name)
+            xs.append(i + (k - (len(names) - 1) / 2) * width)
+            med.append(100 * row["speed_median_m_s"])
+            p10.append(100 * row["speed_p10_m_s"])
+        ax.bar(xs, med, width * 0.95, color=colours[k % len(colours)], label=name)
+        ax.plot(xs, p10, "_", color="black", markersize=9, markeredgewidth=2)
+    for i, res in enumerate(results):
+        stock = next(x for x in res["rows"] if x["gait"] == "stock")
+        ax.hlines(130 * stock["speed_median_m_s"], i - 0.45, i + 0.45, colors="#d9822b",
+                  linestyles="dashed", linewidth=1)  # fmt: skip
+    ax.set_xticks(range(len(results)), [f"robot {r['robot']}" for r in results])
+    ax.set_ylabel("forward speed, cm/s")
+    ax.set_title("100 trials on each robot: median (bar), 10th percentile (tick); "
+                 "dashed: 1.3x the stock walk", fontsize=10)  # fmt: skip
+    ax.legend(fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.1))
+    ax.axhline(0, color="black", linewidth=0.6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True)
@@ -387,11 +433,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument(
+        "--identify-evals", type=int, help="A small identification (smoke tests): this many "
+        "CMA-ES evaluations, 2 refinements, no shared fit (default: identify's own budget)."
+    )  # fmt: skip
+    ap.add_argument("--servos", help="Calibrate only these servo IDs (smoke tests; default all).")
+    ap.add_argument("--adapt-args", default="", help="More `evogait adapt` flags (smoke tests).")
+    ap.add_argument("--plot", help="Also draw the speeds per robot into this PNG.")
     args = ap.parse_args(argv)
     robots = [int(x) for x in args.robots.split(",")]
     results = [one_robot(r, args) for r in robots]
     (Path(args.out) / "summary.json").write_text(json.dumps(results, indent=1) + "\n")
     print(json.dumps(results, indent=1) if args.json else table(results))
+    if args.plot:
+        print(f"wrote {plot(results, Path(args.plot))}")
     return 0
 
 

@@ -122,7 +122,9 @@ class PerServoFit:
     shared_nominal: np.ndarray
     shared_fitted: np.ndarray
     params: RobotParams
-    """The nominal robot with every fitted value (its per-servo tables filled)."""
+    """The nominal robot with every fitted value (its per-servo tables filled), at the
+    recordings' compliance slope when they share one (the stiffness measured is the
+    stiffness at that slope)."""
     error_before: float
     error_after: float
     evaluations: int
@@ -498,6 +500,9 @@ def identify_per_servo(
         raise InputError("`max_evals` must be >= 1, `shared_evals` and `lm_iterations` >= 0")
     recs = check_servo_recordings(recordings)
     base = nominal or nominal_robot(list(recs.values()))
+    slopes = {int(x) for rec in recs.values() for x in np.unique(rec.goal_slope)}
+    if len(slopes) == 1:  # the robot is identified at the slope its gaits play at
+        base = replace(base, servo=replace(base.servo, compliance_slope=slopes.pop()))
     progress = progress_fn or (lambda _line: None)
     with Simulator(num_threads=num_threads) as sim:
         replays = _Replays(sim, recs)

@@ -52,6 +52,8 @@ def per_servo_robot_file(fit, made_by: dict[str, Any]) -> RobotFile:  # noqa: AN
         uncertainty[table] = [[int(i), float(f.sd[coord])] for i, f in sorted(fit.servos.items())]
     for label in fit.shared_labels:
         servo[label] = float(getattr(sv, label))
+    if sv.compliance_slope != ServoParams.compliance_slope:
+        servo["compliance_slope"] = int(sv.compliance_slope)
     per = {
         str(i): {
             "error_before_ticks": float(f.error_before),
