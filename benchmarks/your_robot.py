@@ -15,6 +15,7 @@ their nominal values (those vary from trial to trial, below). On that robot, in 
   adapt       ``evogait adapt fast --robot robot.toml --mass M --generations G`` (the
               robot's mass as an owner weighs it; compensation on)
   compensate  ``adapt.deadtime.compensate(fast, identified robot)``
+  trials      the trials step below, whose chosen candidate is the last row
 
 then, on the TRUE robot with only the residual variation (``adapt.ranges.
 residual_ranges``: floor friction and tilt, battery, start pose, goal noise), ``--trials``
@@ -172,6 +173,10 @@ def accuracy(doc: dict) -> dict:
         # Servos whose error lies within 2 of its reported sds.
         "dead_time_in_2sd": sum(abs(x["dead_time_err_s"]) <= 2 * x["dead_time_sd_s"] for x in rows)
         / n,
+        "dead_band_in_2sd": sum(
+            abs(x["dead_band_err_ticks"]) <= 2 * x["dead_band_sd_ticks"] for x in rows
+        )
+        / n,
     }
 
 
@@ -310,6 +315,13 @@ def one_robot(r: int, args) -> dict:  # noqa: ANN001
         rows[-1]["gait"] = name
     log(f"robot {r}: trials step")
     step = trials_step(folder, truth, r, args, out)
+    if step["chosen"] is not None:  # what the owner ends with: the trials' choice
+        from evogait.adapt.candidates import read_candidates
+
+        chosen = read_candidates(folder / "candidates").candidates[step["chosen"]].gait
+        log(f"robot {r}: {args.trials} trials of the trials' choice")
+        rows.append(evaluate("trials_choice", chosen, truth, r, args, out))
+        rows[-1]["gait"] = "trials' choice"
     wall = out / "adapt_wall_s.txt"
     return {
         "robot": r,
@@ -372,7 +384,8 @@ def table(results: list[dict]) -> str:
             f"common x{a['stiffness_common']:.2f})"
             f"        {a['dead_band']:>6.0%} ({a['dead_band_max']:.2f})"
             f"        {i['error_before_ticks']:.2f} -> {i['error_after_ticks']:.2f}"
-            f"  ({i['wall_s']:.0f} s)"
+            f"  ({i['wall_s']:.0f} s; errors within 2 sd: dead time "
+            f"{a['dead_time_in_2sd']:.0%}, dead band {a['dead_band_in_2sd']:.0%})"
         )
     lines.append("")
     lines.append("trials step: trials until the chosen gait's true speed >= 0.9 of the best's")
@@ -395,7 +408,7 @@ def plot(results: list[dict], path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     names = [x["gait"] for x in results[0]["rows"]]
-    colours = ["#9e9e9e", "#cfcfcf", "#5b8cc9", "#9fc0e8", "#d9822b"]
+    colours = ["#9e9e9e", "#cfcfcf", "#5b8cc9", "#9fc0e8", "#d9822b", "#6a9f4a"]
     fig, ax = plt.subplots(figsize=(9, 4.2))
     width = 0.8 / len(names)
     for k, name in enumerate(names):
@@ -415,7 +428,7 @@ def plot(results: list[dict], path: Path) -> Path:
     ax.set_ylabel("forward speed, cm/s")
     ax.set_title("100 trials on each robot: median (bar), 10th percentile (tick); "
                  "dashed: 1.3x the stock walk", fontsize=10)  # fmt: skip
-    ax.legend(fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.1))
+    ax.legend(fontsize=8, ncol=6, loc="upper center", bbox_to_anchor=(0.5, -0.1))
     ax.axhline(0, color="black", linewidth=0.6)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -52,9 +52,12 @@ def test_tiny_run_prints_every_table_and_reuses_its_stages(tmp_path):
         assert text in first.stdout, text
     summary = json.loads((out / "summary.json").read_text())
     (res,) = summary
-    assert [x["gait"] for x in res["rows"]] == [
-        "stock", "stock compensated", "fast", "fast compensated", "fast adapted+comp"
-    ]  # fmt: skip
+    names = ["stock", "stock compensated", "fast", "fast compensated", "fast adapted+comp"]
+    # The trials' choice is the last row when the choice stood on some trial.
+    chosen = res["trials_step"]["chosen"]
+    assert [x["gait"] for x in res["rows"]] == names + (
+        ["trials' choice"] if chosen is not None else []
+    )
     assert all(x["trials"] == 3 for x in res["rows"])
     assert len(res["accuracy"]) >= 3 and 0 <= res["accuracy"]["dead_time"] <= 1
     assert (tmp_path / "s.png").stat().st_size > 10_000
