@@ -246,7 +246,22 @@ def test_end_of_input_at_the_question_stops_with_torque_off(tmp_path, world):
 def test_ctrl_c_or_sigterm_at_the_question_stops_with_torque_off(
     tmp_path, world, capsys, monkeypatch, signum
 ):
-    """In this process (no start-up): the signal lands while the operator is asked."""
+    """In this process (no start-up): the signal lands while the operator is asked.
+
+    The process starts with the default handlers, as the command does in a shell (an
+    earlier test in the same pytest process may have left its own, e.g. Ray's)."""
+
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        _signal_at_the_question(tmp_path, world, capsys, monkeypatch, signum)
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, handler)
+
+
+def _signal_at_the_question(tmp_path, world, capsys, monkeypatch, signum) -> None:
     import evogait.cli.trials
 
     asked = []
