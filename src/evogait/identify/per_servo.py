@@ -513,7 +513,8 @@ def identify_per_servo(
         values, _ = _lm_refine(replays, base, values, lm_iterations, progress)
         values = _grid(replays, base, values, "margin_ticks", MARGIN_GRID_TICKS)
         values, _ = _lm_refine(replays, base, values, lm_iterations, progress)
-        space, shared_x = Space(SHARED, base), Space(SHARED, base).values(base)
+        space = Space(SHARED, base)
+        shared_x = space.values(base)
         shared = base
         for cycle in range(SHARED_CYCLES if shared_evals > 0 else 0):
             space, shared_x = _shared_fit(
