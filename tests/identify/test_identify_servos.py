@@ -1,9 +1,10 @@
-"""``identify --per-servo``: hand-set per-servo values recovered from synthetic
-calibration recordings; uncertainties; one-line refusals; the robot file."""
+"""``identify --per-servo``: hand-set per-servo and shared values recovered from
+synthetic calibration recordings; uncertainties; one-line refusals; the robot file."""
 
 from __future__ import annotations
 
 import tomllib
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -22,16 +23,24 @@ from evogait.recording import Recording, save_recording
 from evogait.robot.file import load_robot_file
 from evogait.robot.params import RobotParams
 
-# Two knees (the nominal knee has 17.4 ms, kp x1, 1 tick, punch x1, zero 0), set apart
-# by hand: one late, soft, with a wide dead band and an offset zero; one early and stiff.
+# Two knees and a hip pitch (the nominal servo has 17.4 ms, kp x1, 1 tick, punch x1,
+# zero 0), set apart by hand: one late, soft, with a wide dead band and an offset zero;
+# one early and stiff; one in between. The robot's rotor inertia (x0.7) and strength
+# (x0.87) are off the nominal too, as a robot's are: held at the nominal values, the
+# same fit misses the knee's dead time by 3.5 ms and the hip's stiffness by 15 %.
 HAND_SET = {
     13: {"latency_s": 0.041, "stiffness_scale": 0.75, "margin_ticks": 2.0,
          "punch_scale": 1.0, "zero_offset_ticks": 3.0},
     14: {"latency_s": 0.012, "stiffness_scale": 1.2, "margin_ticks": 1.0,
          "punch_scale": 1.0, "zero_offset_ticks": -2.0},
+    11: {"latency_s": 0.025, "stiffness_scale": 0.9, "margin_ticks": 1.5,
+         "punch_scale": 1.0, "zero_offset_ticks": 1.0},
 }  # fmt: skip
-TRUTH = with_servo_values(RobotParams(), HAND_SET)
-BUDGET = {"max_evals": 24, "lm_iterations": 8, "shared_evals": 0, "num_threads": 2}
+SHARED_TRUTH = {"armature_kgm2": 0.0035, "stall_torque_nm": 1.3}
+TRUTH = with_servo_values(
+    replace(RobotParams(), servo=replace(RobotParams().servo, **SHARED_TRUTH)), HAND_SET
+)
+BUDGET = {"max_evals": 24, "lm_iterations": 8, "joint_iterations": 4, "num_threads": 2}
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +60,8 @@ def test_with_servo_values_sets_exactly_the_tables():
     assert sv.latency_of(15) == RobotParams().servo.latency_s  # untouched servos
     assert sv.margin_ticks_of(13) == 2.0 and sv.zero_offset_ticks_of(14) == -2.0
     assert nominal_values(TRUTH, 13) == HAND_SET[13]
-    assert sv.kp_of(13) == pytest.approx(0.75 * RobotParams().servo.kp_of(13))
+    # kp scales with the strength: 0.75 x (1.3 / 1.5) of the nominal knee's.
+    assert sv.kp_of(13) == pytest.approx(0.75 * 1.3 / 1.5 * RobotParams().servo.kp_of(13))
 
 
 def test_the_recordings_are_the_servo_test(recordings):
@@ -75,8 +85,11 @@ def test_hand_set_values_are_recovered(fit):
         assert abs(ratio - 1) <= 0.10, (sid, ratio)
         assert abs(got.margin_ticks_of(sid) - want["margin_ticks"]) <= 0.5, sid
         assert abs(got.zero_offset_ticks_of(sid) - want["zero_offset_ticks"]) <= 0.5, sid
+    # The shared values, fitted with the servos' (measured: 0.00357 and 1.35).
+    assert fit.params.servo.armature_kgm2 == pytest.approx(0.0035, rel=0.10)
+    assert fit.params.servo.stall_torque_nm == pytest.approx(1.3, rel=0.10)
     # At the noise floor: +-1 tick uniform noise, then rounded (0.65 ticks RMS).
-    assert fit.error_after < 0.75 < fit.error_before
+    assert fit.error_after < 0.70 < fit.error_before
 
 
 def test_uncertainties_are_positive_finite_and_cover_the_dead_time(fit):
@@ -88,10 +101,15 @@ def test_uncertainties_are_positive_finite_and_cover_the_dead_time(fit):
         assert f.not_shown == ()
 
 
-def test_same_seed_same_fit(recordings, fit):
-    again = identify_per_servo(recordings, seed=0, **{**BUDGET, "num_threads": 1})
-    assert again.params == fit.params
-    assert again.error_after == fit.error_after
+def test_same_seed_same_fit_on_any_thread_count(recordings):
+    small = {"max_evals": 8, "lm_iterations": 2, "joint_iterations": 1}
+    one = identify_per_servo(recordings[:2], seed=0, num_threads=1, **small)
+    two = identify_per_servo(recordings[:2], seed=0, num_threads=2, **small)
+    assert one.params == two.params
+    assert one.error_after == two.error_after
+    assert {f.servo_id: f.sd for f in one.servos.values()} == {
+        f.servo_id: f.sd for f in two.servos.values()
+    }
 
 
 def test_a_recording_without_motion_is_named(recordings):
@@ -111,7 +129,7 @@ def test_a_recording_without_motion_is_named(recordings):
 def test_cli_writes_a_robot_file_with_per_servo_tables(tmp_path, recordings, capsys):
     folder = tmp_path / "cal"
     folder.mkdir()
-    for rec in recordings:
+    for rec in recordings[:1]:  # one servo: the path, not the accuracy
         save_recording(rec, folder / f"servo_{rec.sampled_ids[0]:02d}.json")
     out = tmp_path / "mybot.toml"
     argv = ["identify", "--per-servo", str(folder), "--out", str(out), "--max-evals", "8"]
@@ -119,8 +137,9 @@ def test_cli_writes_a_robot_file_with_per_servo_tables(tmp_path, recordings, cap
     text = capsys.readouterr().out
     assert "dead time ms" in text and "wrote" in text
     doc = tomllib.loads(out.read_text())
-    assert {i for i, _ in doc["servo"]["joint_latencies_s"]} == set(HAND_SET)
-    assert {i for i, _ in doc["uncertainty"]["joint_latencies_s"]} == set(HAND_SET)
+    assert {i for i, _ in doc["servo"]["joint_latencies_s"]} == {13}
+    assert {i for i, _ in doc["uncertainty"]["joint_latencies_s"]} == {13}
+    assert set(doc["servo"]) >= {"stall_torque_nm", "armature_kgm2"}  # the shared values
     assert doc["made_by"]["servos"]["13"]["error_after_ticks"] > 0
     params = load_robot_file(out).params(1.7)
     assert params.servo.latency_of(13) == dict(doc["servo"]["joint_latencies_s"])[13]

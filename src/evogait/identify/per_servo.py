@@ -2,8 +2,9 @@
 
 Input: one calibration recording per servo (``evogait calibrate``: the robot on the
 stand, the servo stepped and chirped while the others hold, only it read). Each servo's
-five values are fitted to its own recording, the rest (the back-EMF damping, the rotor
-inertia, the gear friction) are shared by all servos and fitted to all recordings:
+five values are fitted to its own recording, the rest (the strength, the back-EMF
+damping, the gear friction, the rotor inertia) are shared by all servos and fitted to
+all recordings:
 
     grid      every servo's dead time over LATENCY_GRID_S, the rest nominal
     global    per servo, CMA-ES (pycma) over its five coordinates in the unit cube
@@ -11,13 +12,19 @@ inertia, the gear friction) are shared by all servos and fitted to all recording
     refine    per servo, Levenberg-Marquardt from the global stage's best
     grid      every servo's dead band over MARGIN_GRID_TICKS (kept only where it
               lowers the servo's error), then refine again
-    shared    the shared values (CMA-ES), every servo at its refined values
-    refine    per servo again, with the shared values fitted
+    joint     Levenberg-Marquardt of every servo's values and the shared ones as one
+              problem (``_joint_lm``)
+    restarts  per servo, refinements from its dead band shifted by +-0.5 tick with the
+              nominal punch, kept where better (``_band_restarts``); the joint fit again
 
 The global stage finds the basin (a dead time, a slow response and a wide dead band
 look alike to a local search); the refinement finds the bottom, which CMA-ES reaches
 only after many more evaluations (on a synthetic robot: 0.65 ticks RMS, the noise
-floor, after 12 iterations where 160 CMA-ES evaluations stayed at 1.1).
+floor, after 12 iterations where 160 CMA-ES evaluations stayed at 1.1). The shared
+values must move together with the servos' (a common inertia trades against every
+servo's stiffness and dead time): a search of the shared values alone, the servos held,
+stayed at the nominal values, and every servo's dead time then came out 9 ms early on a
+synthetic robot at slope 64; the joint fit found them within 2 ms.
 
 The servos' searches run in lockstep: candidate k of every servo goes into one robot
 (each servo's own table entries), and one simulation of all the recordings (each
@@ -25,17 +32,19 @@ recording moves only its own servo) scores every servo's candidate k on its own
 recording. A servo's candidate does move the others' holding pose a little; their
 errors are measured only on their own, moving, recording.
 
-Uncertainty. At the fitted values, the replay's residuals (ticks, every sample of the
-servo's recording) are differentiated by central differences (``STEPS``), and the
-covariance is the Gauss-Newton one, s^2 (J^T J)^-1 with s^2 the residual variance,
-inflated by (1 + rho) / (1 - rho) for the lag-1 autocorrelation rho of the residuals
-(correlated residuals carry less information than their count). A coordinate the
+Uncertainty. At the fitted values, the replay's residuals (ticks, every sample of each
+servo's recording) are differentiated by central differences (``STEPS``; the shared
+values too), and the covariance is the Gauss-Newton one of the joint fit, the inverse of
+sum_i w_i J_i^T J_i over the servos, each servo's weight w_i = 1 / s_i^2 deflated by
+(1 - rho) / (1 + rho) for the lag-1 autocorrelation rho of its residuals (correlated
+residuals carry less information than their count); a servo's sd thus includes what the
+shared values' own spread does to it. A coordinate the
 recording does not move (a column of J near zero) is reported as not shown, with the
 standard deviation of a uniform over its box. The physics step (2.5 ms) also limits a
 dead time's resolution: its sd is at least dt / sqrt(12).
 
 Seeds: servo i's CMA-ES of round r uses pycma seed ``fit.pycma_seed(seed, 100 * r + i)``
-(servo index i in the robot's order); the shared fit ``fit.pycma_seed(seed, 99)``.
+(servo index i in the robot's order).
 """
 
 from __future__ import annotations
@@ -71,11 +80,12 @@ PER_SERVO: Mapping[str, tuple[str, float, float]] = {
 }
 """Per-servo coordinate -> (ServoParams table, lo, hi): the box each is searched in."""
 SHARED = ("strength", "damping", "friction", "armature")
-"""Shared parameters (``space.PARAMETERS`` names) fitted to every recording. The rotor
-inertia (armature) is not among them: on the stand a servo's load is mostly its own
-rotor, so scaling every torque and the inertia together replays the same; the inertia
-is held at its nominal value and the stiffnesses, punches and damping are found relative
-to it (the ratios between servos are what the recordings show)."""
+"""Shared parameters (``space.PARAMETERS`` names), fitted together with every servo's
+values (``_joint_lm``). On the stand a servo's load is mostly its own rotor, so scaling
+every torque and the rotor inertia together replays almost the same: almost, because
+the links' own inertias (known from the model) and the torque limit do not scale, and
+over every sample of 18 recordings that is enough (a common factor of 1.2 on the torques
+and the inertia raises a synthetic robot's error from 0.650 to 0.674 ticks RMS)."""
 STEPS = {
     "latency_s": 0.005,
     "stiffness_scale": 0.05,
@@ -85,8 +95,10 @@ STEPS = {
 }
 """Central-difference half steps of the uncertainty, physical units (a latency step of
 two physics steps: a dead time moves the replay only in whole steps)."""
-SHARED_CYCLES = 1
-"""Shared fit + refinement cycles (the second starts from the first's shared values)."""
+SHARED_STEP = 0.01
+"""Forward-difference step of a shared coordinate in the joint fit (unit cube of its box)."""
+JOINT_ITERATIONS = 8
+"""Iterations of the joint fit, by default (it stops sooner once no step lowers the error)."""
 POPSIZE = 8
 SIGMA0 = 0.2
 MIN_MOTION_TICKS = 4
@@ -386,90 +398,201 @@ def _lm_refine(
     return x, err
 
 
-def _shared_fit(
+BAND_RESTARTS_TICKS = (0.5, -0.5)
+"""Dead-band shifts of the restarts after the joint fit (``_band_restarts``)."""
+
+
+def _band_restarts(
     replays: _Replays,
-    base: RobotParams,
-    start: RobotParams,
+    shared: RobotParams,
     values: Mapping[int, Mapping[str, float]],
-    seed: int,
-    max_evals: int,
+    iterations: int,
     progress: Callable[[str], None],
-) -> tuple[Space, np.ndarray]:
-    """CMA-ES of the shared parameters on every recording, the servos at ``values``, in
-    the boxes about ``base``'s values, from ``start``'s."""
-    import cma
+) -> dict[int, dict[str, float]]:
+    """Per servo, the better of its values and of a refinement restarted from its dead
+    band shifted by each of BAND_RESTARTS_TICKS with the nominal punch. A wider dead band
+    with punch and a narrower one without it answer the small steps alike, and a local
+    search that reached a punch of 0 stays there (on a synthetic robot at slope 16, 7 of
+    18 servos' dead bands came out 0.5-0.7 ticks narrow; after the restarts none)."""
+    x = {sid: dict(values[sid]) for sid in replays.ids}
+    res = replays.residuals(with_servo_values(shared, x))
+    err = {sid: _rms(res[sid]) for sid in replays.ids}
+    hi = PER_SERVO["margin_ticks"][2]
+    for shift in BAND_RESTARTS_TICKS:
+        alt = {
+            sid: {
+                **v,
+                "margin_ticks": min(max(v["margin_ticks"] + shift, 0.0), hi),
+                "punch_scale": 1.0,
+            }
+            for sid, v in x.items()
+        }
+        progress(f"restart: dead band {shift:+.1f} tick, nominal punch")
+        refined, errors = _lm_refine(replays, shared, alt, iterations, progress)
+        for sid in replays.ids:
+            if errors[sid] < err[sid]:
+                x[sid], err[sid] = refined[sid], errors[sid]
+    return x
 
-    space = Space(SHARED, base)
-    x0 = space.to_unit(space.values(start))
 
-    def total(x: np.ndarray) -> float:
-        p = with_servo_values(space.apply(space.from_unit(x)), values)
-        res = replays.residuals(p)
-        return _rms(np.concatenate(list(res.values())))
+def _joint_lm(
+    replays: _Replays,
+    space: Space,
+    values: Mapping[int, Mapping[str, float]],
+    shared_u: np.ndarray,
+    iterations: int,
+    progress: Callable[[str], None],
+) -> tuple[dict[int, dict[str, float]], np.ndarray]:
+    """Levenberg-Marquardt of every servo's values and the shared ones together.
 
-    best = (total(x0), x0)
-    opts = {
-        "seed": pycma_seed(seed, 99),
-        "bounds": [0.0, 1.0],
-        "maxfevals": max_evals,
-        "verbose": -9,
-        "tolfun": 1e-3,
-    }
-    es = cma.CMAEvolutionStrategy(list(x0), SIGMA0, opts)
-    while not es.stop():
-        xs = es.ask()
-        errs = [total(np.clip(np.asarray(x), 0, 1)) for x in xs]
-        for x, e in zip(xs, errs, strict=True):
-            if e < best[0]:
-                best = (e, np.clip(np.asarray(x), 0, 1))
-        es.tell(xs, errs)
-        progress(f"shared: {es.result.evaluations} evaluations, best {best[0]:.2f} ticks RMS")
-    return space, space.from_unit(best[1])
+    The shared values move every servo's replay, and the servos' values trade against
+    them (a servo that is slower to respond looks like one that starts later, a common
+    inertia like common torques), so they are fitted as one least-squares problem: per
+    iteration one replay per per-servo coordinate (all servos at once, as
+    ``_lm_refine``) and one per shared coordinate (unit cube of ``space``) give the
+    Jacobian; its normal equations are solved whole (per servo an own block, all
+    coupled through the shared columns). A step is taken only if it lowers the total
+    squared error; otherwise the damping grows and it is tried again (up to 4 times);
+    an iteration with no step ends the fit."""
+    ids = replays.ids
+    n_own, m = len(_COORDS), space.dim
+
+    def robot(x: Mapping[int, Mapping[str, float]], u: np.ndarray) -> RobotParams:
+        return with_servo_values(space.apply(space.from_unit(u)), x)
+
+    def total(res: Mapping[int, np.ndarray]) -> float:
+        return _rms(np.concatenate([res[sid] for sid in ids]))
+
+    x = {sid: dict(values[sid]) for sid in ids}
+    u = np.asarray(shared_u, dtype=float).copy()
+    res = replays.residuals(robot(x, u))
+    err, lam = total(res), 1e-2
+    for it in range(iterations):
+        own: dict[int, list[np.ndarray]] = {sid: [] for sid in ids}
+        for coord, (_, _lo, hi) in PER_SERVO.items():
+            h = LM_STEPS[coord]
+            moved = {}
+            for sid in ids:
+                v = x[sid][coord]
+                moved[sid] = {**x[sid], coord: v + h if v + h <= hi else v - h}
+            rp = replays.residuals(robot(moved, u))
+            for sid in ids:
+                own[sid].append((rp[sid] - res[sid]) / (moved[sid][coord] - x[sid][coord]))
+        cross: dict[int, list[np.ndarray]] = {sid: [] for sid in ids}
+        for k in range(m):
+            du = SHARED_STEP if u[k] + SHARED_STEP <= 1.0 else -SHARED_STEP
+            uk = u.copy()
+            uk[k] += du
+            rp = replays.residuals(robot(x, uk))
+            for sid in ids:
+                cross[sid].append((rp[sid] - res[sid]) / du)
+        size = n_own * len(ids) + m
+        a, g = np.zeros((size, size)), np.zeros(size)
+        for i, sid in enumerate(ids):
+            j, s = np.stack(own[sid], axis=1), np.stack(cross[sid], axis=1)
+            blk = slice(n_own * i, n_own * (i + 1))
+            a[blk, blk] = j.T @ j
+            a[blk, size - m :] = j.T @ s
+            a[size - m :, blk] = s.T @ j
+            a[size - m :, size - m :] += s.T @ s
+            g[blk] = j.T @ res[sid]
+            g[size - m :] += s.T @ res[sid]
+        taken = False
+        for _ in range(4):
+            step = np.linalg.solve(a + lam * np.diag(np.diag(a) + 1e-9), -g)
+            xt = {
+                sid: {
+                    c: float(
+                        np.clip(x[sid][c] + step[n_own * i + b], PER_SERVO[c][1], PER_SERVO[c][2])
+                    )
+                    for b, c in enumerate(_COORDS)
+                }
+                for i, sid in enumerate(ids)
+            }
+            ut = np.clip(u + step[size - m :], 0.0, 1.0)
+            rt = replays.residuals(robot(xt, ut))
+            et = total(rt)
+            if et < err:
+                x, u, res, err, lam = xt, ut, rt, et, max(lam / 3, 1e-6)
+                taken = True
+                break
+            lam = min(lam * 4, 1e6)
+        progress(f"joint: iteration {it + 1}/{iterations}, {err:.3f} ticks RMS")
+        if not taken:
+            break
+    return x, u
 
 
 def _uncertainty(
     replays: _Replays,
-    shared: RobotParams,
+    space: Space,
+    shared_u: np.ndarray,
     values: Mapping[int, Mapping[str, float]],
     residual: Mapping[int, np.ndarray],
 ) -> tuple[dict[int, dict[str, float]], dict[int, tuple[str, ...]]]:
-    """Per servo, the sd of each coordinate and the coordinates not shown."""
-    jac: dict[int, list[np.ndarray]] = {sid: [] for sid in replays.ids}
+    """Per servo, the sd of each coordinate and the coordinates not shown (module
+    docstring): the covariance of the joint fit, every servo's values and the shared ones
+    together, so a servo's sd includes what the shared values' own spread does to it."""
+
+    def robot(x: Mapping[int, Mapping[str, float]], u: np.ndarray) -> RobotParams:
+        return with_servo_values(space.apply(space.from_unit(u)), x)
+
+    ids = replays.ids
+    jac: dict[int, list[np.ndarray]] = {sid: [] for sid in ids}
     for coord, (_, lo, hi) in PER_SERVO.items():
         h = STEPS[coord]
         plus, minus = {}, {}
-        for sid in replays.ids:
+        for sid in ids:
             v = values[sid][coord]
-            up, down = min(hi, v + h), max(lo, v - h)
-            plus[sid] = {**values[sid], coord: up}
-            minus[sid] = {**values[sid], coord: down}
-        rp = replays.residuals(with_servo_values(shared, plus))
-        rm = replays.residuals(with_servo_values(shared, minus))
-        for sid in replays.ids:
+            plus[sid] = {**values[sid], coord: min(hi, v + h)}
+            minus[sid] = {**values[sid], coord: max(lo, v - h)}
+        rp = replays.residuals(robot(plus, shared_u))
+        rm = replays.residuals(robot(minus, shared_u))
+        for sid in ids:
             width = plus[sid][coord] - minus[sid][coord]
             jac[sid].append((rp[sid] - rm[sid]) / width if width > 0 else np.zeros_like(rp[sid]))
-    dt = shared.sim_dt
-    sds, hidden = {}, {}
-    for sid in replays.ids:
+    cross: dict[int, list[np.ndarray]] = {sid: [] for sid in ids}
+    for k in range(space.dim):
+        up, down = shared_u.copy(), shared_u.copy()
+        up[k], down[k] = min(1.0, up[k] + 2 * SHARED_STEP), max(0.0, down[k] - 2 * SHARED_STEP)
+        rp = replays.residuals(robot(values, up))
+        rm = replays.residuals(robot(values, down))
+        for sid in ids:
+            cross[sid].append((rp[sid] - rm[sid]) / (up[k] - down[k]))
+    n_own, m = len(_COORDS), space.dim
+    size = n_own * len(ids) + m
+    info = np.zeros((size, size))
+    shown_all = np.zeros(size, dtype=bool)
+    box = _HI - _LO
+    hidden = {}
+    for i, sid in enumerate(ids):
         r = residual[sid]
-        j = np.stack(jac[sid], axis=1)
-        n, p = j.shape
-        box = _HI - _LO
-        shown = np.sqrt(np.mean(j**2, axis=0)) * box > NOT_SHOWN
-        s2 = float(np.sum(r**2)) / max(n - p, 1)
+        j, c = np.stack(jac[sid], axis=1), np.stack(cross[sid], axis=1)
+        n = r.size
+        s2 = float(np.sum(r**2)) / max(n - n_own, 1)
         rho = float(np.corrcoef(r[:-1], r[1:])[0, 1]) if n > 2 and np.std(r) > 0 else 0.0
         rho = min(max(rho, 0.0), 0.99)
-        inflate = (1 + rho) / (1 - rho)
-        sd = box / math.sqrt(12.0)  # not shown: a uniform over the box
-        if shown.any():
-            js = j[:, shown]
-            cov = np.linalg.pinv(js.T @ js) * s2 * inflate
-            sd = sd.copy()
-            sd[shown] = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-        out = dict(zip(_COORDS, (float(x) for x in sd), strict=True))
+        weight = (1 - rho) / (1 + rho) / max(s2, 1e-12)  # correlated residuals tell less
+        blk = slice(n_own * i, n_own * (i + 1))
+        full = np.concatenate([j, c], axis=1)
+        idx = np.r_[np.arange(n_own * i, n_own * (i + 1)), np.arange(size - m, size)]
+        info[np.ix_(idx, idx)] += weight * (full.T @ full)
+        shown = np.sqrt(np.mean(j**2, axis=0)) * box > NOT_SHOWN
+        shown_all[blk] = shown
+        hidden[sid] = tuple(co for co, ok in zip(_COORDS, shown, strict=True) if not ok)
+    shown_all[size - m :] = np.diag(info)[size - m :] > 0
+    var = np.zeros(size)
+    if shown_all.any():
+        keep = np.flatnonzero(shown_all)
+        var[keep] = np.clip(np.diag(np.linalg.pinv(info[np.ix_(keep, keep)])), 0.0, None)
+    dt = space.apply(space.from_unit(shared_u)).sim_dt
+    sds = {}
+    for i, sid in enumerate(ids):
+        blk = slice(n_own * i, n_own * (i + 1))
+        sd = np.where(shown_all[blk], np.sqrt(var[blk]), box / math.sqrt(12.0))  # uniform
+        out = dict(zip(_COORDS, (float(v) for v in sd), strict=True))
         out["latency_s"] = max(out["latency_s"], dt / math.sqrt(12.0))
         sds[sid] = out
-        hidden[sid] = tuple(c for c, ok in zip(_COORDS, shown, strict=True) if not ok)
     return sds, hidden
 
 
@@ -479,7 +602,7 @@ def identify_per_servo(
     seed: int = 0,
     max_evals: int = 64,
     lm_iterations: int = 12,
-    shared_evals: int = 40,
+    joint_iterations: int = JOINT_ITERATIONS,
     nominal: RobotParams | None = None,
     num_threads: int | None = None,
     progress_fn: Callable[[str], None] | None = None,
@@ -490,14 +613,15 @@ def identify_per_servo(
       recordings: one calibration recording per servo (``check_servo_recordings``).
       seed: root of the searches' seeds.
       max_evals: CMA-ES evaluations per servo (the global stage).
-      lm_iterations: Levenberg-Marquardt iterations of each refinement.
-      shared_evals: CMA-ES evaluations of the shared fit.
+      lm_iterations: Levenberg-Marquardt iterations of each per-servo refinement.
+      joint_iterations: iterations of the joint fit of the servos and the shared values
+        (0: the shared values stay nominal).
       nominal: the robot to start from (None: the recordings' robot at their mass).
       num_threads: simulator threads (None: one per core); never changes a result.
       progress_fn: told one line per generation.
     """
-    if max_evals < 1 or shared_evals < 0 or lm_iterations < 0:
-        raise InputError("`max_evals` must be >= 1, `shared_evals` and `lm_iterations` >= 0")
+    if max_evals < 1 or joint_iterations < 0 or lm_iterations < 0:
+        raise InputError("`max_evals` must be >= 1, `joint_iterations` and `lm_iterations` >= 0")
     recs = check_servo_recordings(recordings)
     base = nominal or nominal_robot(list(recs.values()))
     slopes = {int(x) for rec in recs.values() for x in np.unique(rec.goal_slope)}
@@ -514,18 +638,22 @@ def identify_per_servo(
         values = _grid(replays, base, values, "margin_ticks", MARGIN_GRID_TICKS)
         values, _ = _lm_refine(replays, base, values, lm_iterations, progress)
         space = Space(SHARED, base)
-        shared_x = space.values(base)
-        shared = base
-        for cycle in range(SHARED_CYCLES if shared_evals > 0 else 0):
-            space, shared_x = _shared_fit(
-                replays, base, shared, values, seed + cycle, shared_evals, progress
+        shared_u = space.to_unit(space.values(base))
+        if joint_iterations > 0:
+            values, shared_u = _joint_lm(
+                replays, space, values, shared_u, joint_iterations, progress
             )
-            shared = space.apply(shared_x)
-            values, _ = _lm_refine(replays, shared, values, lm_iterations, progress)
+            shared = space.apply(space.from_unit(shared_u))
+            values = _band_restarts(replays, shared, values, max(lm_iterations // 2, 1), progress)
+            values, shared_u = _joint_lm(
+                replays, space, values, shared_u, max(joint_iterations // 2, 1), progress
+            )
+        shared_x = space.from_unit(shared_u)
+        shared = space.apply(shared_x)
         params = with_servo_values(shared, values)
         after = replays.residuals(params)
-        progress("uncertainty: 10 replays of every recording")
-        sds, hidden = _uncertainty(replays, shared, values, after)
+        progress(f"uncertainty: {2 * (len(PER_SERVO) + space.dim)} replays of every recording")
+        sds, hidden = _uncertainty(replays, space, shared_u, values, after)
         calls = replays.calls
     servos = {
         sid: ServoFit(

@@ -65,11 +65,11 @@ def per_servo_robot_file(fit, made_by: dict[str, Any]) -> RobotFile:  # noqa: AN
     }
     provenance = {
         **made_by,
-        "method": "per servo: dead-time grid, CMA-ES, Levenberg-Marquardt; shared CMA-ES",
+        "method": "per servo: dead-time grid, CMA-ES, LM; then LM of all with the shared values",
         "error_before_ticks": float(fit.error_before),
         "error_after_ticks": float(fit.error_after),
         "replays": int(fit.evaluations),
-        "uncertainty": "one sd: Gauss-Newton at the fit, inflated for correlated residuals",
+        "uncertainty": "one sd: Gauss-Newton of the joint fit, widened for correlated residuals",
         "servos": per,
     }
     return RobotFile(
