@@ -172,6 +172,22 @@ def test_a_table_without_sds_spreads_nothing():
     assert around_identified(plain, plain.params(1.7)) == residual_ranges(plain.params(1.7))
 
 
+def test_the_centre_of_mass_is_drawn_unless_the_file_gives_it():
+    """The stand does not see the torso's centre of mass: drawn at the field ranges
+    (+-1 cm, +-0.5 cm) where the file has none, pinned at the file's where it has one."""
+    bare = robot_file(body={})
+    r = around_identified(bare, bare.params(1.7))
+    assert r.torso_com_x_m == (-0.01, 0.01) and r.torso_com_y_m == (-0.005, 0.005)
+    xs = [v.torso_com_offset_m[0] for v in variants((2, 0, 0), 40, r, bare.params(1.7))]
+    assert min(xs) < -0.005 and max(xs) > 0.005 and all(abs(x) <= 0.01 for x in xs)
+    pinned = around_identified(RF, BASE)
+    assert pinned.torso_com_x_m == (0.004, 0.004) and pinned.torso_com_y_m == (-0.002, -0.002)
+    assert {v.torso_com_offset_m for v in variants((2, 0, 0), 5, pinned, BASE)} == {
+        (0.004, -0.002, 0.001)
+    }
+    assert residual_ranges(bare.params(1.7)).torso_com_x_m == (0.0, 0.0)  # trials: pinned
+
+
 def test_widths_stay_within_what_randomise_takes():
     rf = robot_file(sds={"joint_latencies_s": [[3, 1.0]], "joint_stiffness_scales": [[1, 5.0]]})
     r = around_identified(rf, rf.params(1.7))

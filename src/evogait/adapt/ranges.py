@@ -30,6 +30,14 @@ sampler clamps it). Each half-width stays within what ``[randomise]`` takes (fac
 above 0.1 and 0 respectively, latency 0.2 s, dead band 32 ticks, zero 64 ticks).
 Whole-robot sds (one number, e.g. ``latency_s``) are not drawn: the base's value stays.
 
+What the stand cannot see is drawn too (``UNMEASURED``): the torso's centre of mass, at
+the ``field`` ranges (+-1 cm forward, +-0.5 cm sideways), unless the robot file gives it
+(``[body] torso_com_offset_m``, from a whole-robot ``identify`` on the floor), when it is
+pinned there. A hanging servo's test does not move the torso, and a walk tuned to a
+centre of mass that is off by a centimetre falls: on a synthetic robot 9 mm behind the
+model's, an adapted walk survived 6 of 30 trials, and 24 with the centre of mass moved
+to the model's.
+
 Example:
   >>> from evogait.robot.params import RobotParams
   >>> residual_ranges(RobotParams()).latency_s
@@ -65,6 +73,11 @@ RESIDUAL = (
 )
 """The ranges a residual trial draws (the ``field`` ranges): floor friction, floor tilt
 (pitch and roll), battery voltage, start-pose error and goal noise."""
+
+UNMEASURED = ("torso_com_x_m", "torso_com_y_m")
+"""The ranges ``around_identified`` draws at the ``field`` ranges unless the robot file
+sets them: what a calibration on the stand does not measure (the torso's centre of mass,
+``[body] torso_com_offset_m``)."""
 
 SCALES = frozenset(
     {
@@ -161,12 +174,15 @@ def around_identified(robot_file: RobotFile, base: RobotParams) -> RandomiseConf
         a compensated gait meets it (``adapt.deadtime.equalised``).
 
     Returns:
-      The ranges (module docstring); a table without sds spreads nothing.
+      The ranges (module docstring); a table without sds spreads nothing, and a centre of
+      mass the file gives is pinned.
     """
     ranges = residual_ranges(base)
     widths = servo_widths(robot_file)
     factors = {name: factor for name, factor in TABLES.values()}
     update = {name: _range(name, w, factors[name]) for name, w in widths.items() if w > 0}
+    if "torso_com_offset_m" not in robot_file.body:
+        update.update({name: tuple(FIELD_RANGES[name]) for name in UNMEASURED})
     if not update:
         return ranges
     table = {**ranges.model_dump(), **update}
@@ -176,6 +192,7 @@ def around_identified(robot_file: RobotFile, base: RobotParams) -> RandomiseConf
 __all__ = [
     "RESIDUAL",
     "TABLES",
+    "UNMEASURED",
     "around_identified",
     "half_width",
     "residual_ranges",

@@ -132,8 +132,9 @@ def adapt(
     """Adapt GAIT (a built-in name or a gait file) to one identified robot.
 
     A short CMA-ES search from GAIT on the robot of --robot, every member scored on
-    trials drawn around the identified values (their uncertainty) and what no
-    calibration fixes (floor, battery, start pose); writes OUT/adapted.json, the
+    trials drawn around the identified values (their uncertainty), over what the stand
+    does not see (the torso's centre of mass) and what no calibration fixes (floor,
+    battery, start pose); writes OUT/adapted.json, the
     candidates for trials on the robot (OUT/candidates/) and the run (OUT/run/).
     Rerunning the same command after a kill continues it.
     """
