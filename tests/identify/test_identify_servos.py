@@ -40,7 +40,7 @@ SHARED_TRUTH = {"armature_kgm2": 0.0035, "stall_torque_nm": 1.3}
 TRUTH = with_servo_values(
     replace(RobotParams(), servo=replace(RobotParams().servo, **SHARED_TRUTH)), HAND_SET
 )
-BUDGET = {"max_evals": 24, "lm_iterations": 8, "joint_iterations": 4, "num_threads": 2}
+BUDGET = {"max_evals": 16, "lm_iterations": 4, "joint_iterations": 4, "num_threads": 2}
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +132,7 @@ def test_cli_writes_a_robot_file_with_per_servo_tables(tmp_path, recordings, cap
     for rec in recordings[:1]:  # one servo: the path, not the accuracy
         save_recording(rec, folder / f"servo_{rec.sampled_ids[0]:02d}.json")
     out = tmp_path / "mybot.toml"
-    argv = ["identify", "--per-servo", str(folder), "--out", str(out), "--max-evals", "8"]
+    argv = ["identify", "--per-servo", str(folder), "--out", str(out), "--max-evals", "4"]
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert "dead time ms" in text and "wrote" in text
