@@ -35,6 +35,29 @@ NOT_SHOWN = 1e-3
 below this is not shown by the recording."""
 
 
+def _own_columns(
+    replays: Replays,
+    robot_of: Callable[[Mapping[int, Mapping[str, float]]], RobotParams],
+    x: Mapping[int, Mapping[str, float]],
+    res: Mapping[int, np.ndarray],
+) -> dict[int, list[np.ndarray]]:
+    """Per servo, the forward-difference Jacobian columns of its residuals ``res`` (at
+    ``x``) in its own coordinates: one replay per coordinate, every servo moved at once
+    (each servo's recording moves only it), a step of ``LM_STEPS`` (backwards at the top
+    of the box)."""
+    cols: dict[int, list[np.ndarray]] = {sid: [] for sid in replays.ids}
+    for coord, (_, _lo, hi) in PER_SERVO.items():
+        h = LM_STEPS[coord]
+        moved = {}
+        for sid in replays.ids:
+            v = x[sid][coord]
+            moved[sid] = {**x[sid], coord: v + h if v + h <= hi else v - h}
+        rp = replays.residuals(robot_of(moved))
+        for sid in replays.ids:
+            cols[sid].append((rp[sid] - res[sid]) / (moved[sid][coord] - x[sid][coord]))
+    return cols
+
+
 def lm_refine(
     replays: Replays,
     shared: RobotParams,
@@ -53,17 +76,7 @@ def lm_refine(
     err = {sid: rms(res[sid]) for sid in ids}
     lam = dict.fromkeys(ids, 1e-2)
     for it in range(iterations):
-        cols: dict[int, list[np.ndarray]] = {sid: [] for sid in ids}
-        for coord, (_, _lo, hi) in PER_SERVO.items():
-            h = LM_STEPS[coord]
-            moved = {}
-            for sid in ids:
-                v = x[sid][coord]
-                moved[sid] = {**x[sid], coord: v + h if v + h <= hi else v - h}
-            rp = replays.residuals(with_servo_values(shared, moved))
-            for sid in ids:
-                dv = moved[sid][coord] - x[sid][coord]
-                cols[sid].append((rp[sid] - res[sid]) / dv)
+        cols = _own_columns(replays, lambda v: with_servo_values(shared, v), x, res)
         trial = {}
         for sid in ids:
             j = np.stack(cols[sid], axis=1)
@@ -157,16 +170,7 @@ def joint_lm(
     res = replays.residuals(robot(x, u))
     err, lam = total(res), 1e-2
     for it in range(iterations):
-        own: dict[int, list[np.ndarray]] = {sid: [] for sid in ids}
-        for coord, (_, _lo, hi) in PER_SERVO.items():
-            h = LM_STEPS[coord]
-            moved = {}
-            for sid in ids:
-                v = x[sid][coord]
-                moved[sid] = {**x[sid], coord: v + h if v + h <= hi else v - h}
-            rp = replays.residuals(robot(moved, u))
-            for sid in ids:
-                own[sid].append((rp[sid] - res[sid]) / (moved[sid][coord] - x[sid][coord]))
+        own = _own_columns(replays, lambda v, u=u: robot(v, u), x, res)
         cross: dict[int, list[np.ndarray]] = {sid: [] for sid in ids}
         for k in range(m):
             du = SHARED_STEP if u[k] + SHARED_STEP <= 1.0 else -SHARED_STEP
