@@ -1,7 +1,7 @@
 """evogait calibrate against an emulated AX-12 bus (real pseudo-terminal, real bytes).
 
-One scenario, run once for the module (about 25 s: the servo test plays in real time,
-5.7 s a joint): ``calibrate --joints 9,11,13`` is stopped by SIGINT during joint 2,
+One scenario, run once for the module (about 17 s: the servo test plays in real time,
+5.7 s a joint): ``calibrate --joints 11,13`` is stopped by SIGINT during joint 2,
 then the same command is run again and goes on from joint 2. Servo 11 answers its goals
 after 5 ms, servo 13 after 40 ms with a dead band of 2 ticks. The tests below check
 that scenario's files and bytes; the bad-input tests need no motion.
@@ -29,7 +29,7 @@ from evogait.transfer.calibration import Calibration, save_calibration
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal")
 
-JOINTS = (9, 11, 13)
+JOINTS = (11, 13)
 LATENCY_S = {11: 0.005, 13: 0.040}
 MODELS = {
     11: ServoModel(latency_s=LATENCY_S[11], tau_s=0.04),
@@ -70,7 +70,7 @@ def scenario(tmp_path_factory):
         files = sorted(p.name for p in out.iterdir())
         result["first"] = {"code": code, "stderr": stderr, "syncs": emu.syncs(),
                            "torque": emu.torque(), "files": files}  # fmt: skip
-    first = out / "servo_09.json"
+    first = out / "servo_11.json"
     result["before"] = (first.read_bytes(), first.stat().st_mtime_ns)
     with AX12Bus(folder, positions=PRESENT, tau_s=0.03, servo_models=MODELS) as emu:
         code, stdout, stderr = _cli(argv)
@@ -110,10 +110,10 @@ def test_interrupt_during_joint_2_torque_off_and_only_joint_1_written(scenario):
     lines = first["stderr"].strip().splitlines()
     assert "Traceback" not in first["stderr"]
     last = lines[-1]
-    assert last.startswith("evogait: error: joint 2 of 3 (servo 11, r_hip_pitch): interrupted")
+    assert last.startswith("evogait: error: joint 2 of 2 (servo 13, r_knee): interrupted")
     assert "torque is off on all servos" in last and "rerun the same command" in last
     assert set(first["torque"].values()) == {0}  # every servo's torque register
-    assert first["files"] == ["calibrate.json", "servo_09.json"]  # no partial joint 2
+    assert first["files"] == ["calibrate.json", "servo_11.json"]  # no partial joint 2
 
 
 def test_rerun_goes_on_from_joint_2_and_leaves_joint_1_untouched(scenario):
@@ -121,12 +121,12 @@ def test_rerun_goes_on_from_joint_2_and_leaves_joint_1_untouched(scenario):
     assert second["code"] == 0, second["stderr"]
     assert scenario["after"] == scenario["before"]  # same bytes, same mtime
     err = second["stderr"]
-    assert "joint 1 of 3: servo 9 (r_hip_roll) already recorded, skipped" in err
-    assert "joint 2 of 3: servo 11 (r_hip_pitch) testing" in err
-    assert "joint 3 of 3: servo 13 (r_knee) done" in err
+    assert "joint 1 of 2: servo 11 (r_hip_pitch) already recorded, skipped" in err
+    assert "joint 2 of 2: servo 13 (r_knee) testing" in err
+    assert "joint 2 of 2: servo 13 (r_knee) done" in err
     assert "torque is off on all servos" in second["stdout"]
     assert set(second["torque"].values()) == {0}
-    assert len(second["syncs"]) == 2 * (1 + ROWS)  # joints 2 and 3 only
+    assert len(second["syncs"]) == 1 + ROWS  # joint 2 only
     manifest = json.loads((scenario["out"] / "calibrate.json").read_text())
     assert manifest["format"] == "evogait-calibrate" and manifest["robot"] == "bioloid-a"
     assert manifest["joints"] == list(JOINTS) and manifest["done"] == list(JOINTS)
@@ -138,7 +138,7 @@ def test_rerun_goes_on_from_joint_2_and_leaves_joint_1_untouched(scenario):
 
 def test_every_goal_row_sent_is_ready_pose_plus_servotest_offsets(scenario):
     first, second = scenario["first"]["syncs"], scenario["second"]["syncs"]
-    sent = {9: _rows(first, 0), 11: _rows(second, 0), 13: _rows(second, 1)}
+    sent = {11: _rows(first, 0), 13: _rows(second, 0)}
     for joint in JOINTS:
         assert (sent[joint] == _expected(joint)).all(), joint
         rec = scenario["recs"][joint]

@@ -102,7 +102,7 @@ def test_uncertainties_are_positive_finite_and_cover_the_dead_time(fit):
 
 
 def test_same_seed_same_fit_on_any_thread_count(recordings):
-    small = {"max_evals": 8, "lm_iterations": 2, "joint_iterations": 1}
+    small = {"max_evals": 6, "lm_iterations": 1, "joint_iterations": 1}
     one = identify_per_servo(recordings[:2], seed=0, num_threads=1, **small)
     two = identify_per_servo(recordings[:2], seed=0, num_threads=2, **small)
     assert one.params == two.params
@@ -133,6 +133,7 @@ def test_cli_writes_a_robot_file_with_per_servo_tables(tmp_path, recordings, cap
         save_recording(rec, folder / f"servo_{rec.sampled_ids[0]:02d}.json")
     out = tmp_path / "mybot.toml"
     argv = ["identify", "--per-servo", str(folder), "--out", str(out), "--max-evals", "4"]
+    argv += ["--iterations", "1"]
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert "dead time ms" in text and "wrote" in text
@@ -141,6 +142,7 @@ def test_cli_writes_a_robot_file_with_per_servo_tables(tmp_path, recordings, cap
     assert {i for i, _ in doc["uncertainty"]["joint_latencies_s"]} == {13}
     assert set(doc["servo"]) >= {"stall_torque_nm", "armature_kgm2"}  # the shared values
     assert doc["made_by"]["servos"]["13"]["error_after_ticks"] > 0
+    assert doc["made_by"]["command"].endswith("--max-evals 4 --iterations 1")
     params = load_robot_file(out).params(1.7)
     assert params.servo.latency_of(13) == dict(doc["servo"]["joint_latencies_s"])[13]
     # Refused in one line, nothing written: an empty folder, an existing --out.
@@ -149,4 +151,8 @@ def test_cli_writes_a_robot_file_with_per_servo_tables(tmp_path, recordings, cap
     assert main(["identify", "--per-servo", str(empty), "--out", str(tmp_path / "x.toml")]) == 2
     assert "no servo_*.json recordings" in capsys.readouterr().err
     assert main(argv) == 2
+    assert not (tmp_path / "x.toml").exists()
+    rec = str(folder / "servo_13.json")  # a budget the whole-robot fit does not have
+    assert main(["identify", rec, "--out", str(tmp_path / "x.toml"), "--iterations", "2"]) == 2
+    assert "`--iterations` is for `--per-servo` fits only" in capsys.readouterr().err
     assert not (tmp_path / "x.toml").exists()

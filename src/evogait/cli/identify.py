@@ -47,6 +47,13 @@ def fit_table(fit) -> str:  # noqa: ANN001 -- an identify.Fit (imported lazily)
     "search (default 64).",
 )
 @click.option(
+    "--iterations",
+    type=COUNT,
+    default=None,
+    help="With --per-servo: Levenberg-Marquardt iterations of every refinement (default "
+    "12 per servo, 8 for the joint fit); fewer is faster and less exact.",
+)
+@click.option(
     "--per-servo",
     is_flag=True,
     help="Fit every servo on its own from `evogait calibrate` recordings (REC: the "
@@ -61,6 +68,7 @@ def identify(
     seed: int,
     restarts: int,
     max_evals: int | None,
+    iterations: int | None,
     per_servo: bool,
 ) -> None:
     """Fit servo and body parameters to recordings (REC: `evogait record` files).
@@ -90,8 +98,12 @@ def identify(
     if per_servo:
         from evogait.cli.identify_servos import identify_servos
 
-        identify_servos(recordings, out, force, seed, 64 if max_evals is None else max_evals)
+        identify_servos(
+            recordings, out, force, seed, 64 if max_evals is None else max_evals, iterations
+        )
         return
+    if iterations is not None:
+        raise InputError("`--iterations` is for `--per-servo` fits only")
     max_evals = 300 if max_evals is None else max_evals
     check_output(out, force=force, inputs=recordings)  # before any work
     names = parse_params(params)

@@ -65,7 +65,12 @@ def fit_table(fit) -> str:  # noqa: ANN001 -- a PerServoFit
 
 
 def identify_servos(
-    items: tuple[str, ...], out: str, force: bool, seed: int, max_evals: int
+    items: tuple[str, ...],
+    out: str,
+    force: bool,
+    seed: int,
+    max_evals: int,
+    iterations: int | None = None,
 ) -> None:
     from evogait.cli.progress import identify_progress
     from evogait.identify.per_servo import check_servo_recordings, identify_per_servo
@@ -89,11 +94,16 @@ def identify_servos(
         check_servo_recordings(recs)
     except InputError as exc:
         raise InputError(f"{exc}") from None
-    command = (
-        f"evogait identify --per-servo {' '.join(items)} --seed {seed} --max-evals {max_evals}"
-    )
+    budget = {} if iterations is None else {
+        "lm_iterations": iterations, "joint_iterations": iterations
+    }  # fmt: skip
+    flags = f"--seed {seed} --max-evals {max_evals}"
+    flags += "" if iterations is None else f" --iterations {iterations}"
+    command = f"evogait identify --per-servo {' '.join(items)} {flags}"
     made_by = {"command": command[:4000], "recordings": [str(p) for p in paths]}
     with identify_progress(max_evals) as progress_fn:
-        fit = identify_per_servo(recs, seed=seed, max_evals=max_evals, progress_fn=progress_fn)
+        fit = identify_per_servo(
+            recs, seed=seed, max_evals=max_evals, progress_fn=progress_fn, **budget
+        )
     click.echo(fit_table(fit))
     click.echo(f"wrote {save_robot_file(per_servo_robot_file(fit, made_by), out)}")
