@@ -63,6 +63,23 @@ def compensated(bot, tmp_path_factory) -> Path:
     return out
 
 
+def _found(run: Path) -> list:
+    """The candidates a finished run offers, as the search found them (not shifted)."""
+    from evogait.adapt.results import gather
+    from evogait.evolve.problem import start_gait
+    from evogait.evolve.rundir import read_config
+
+    cfg = read_config(run)[0]
+    return gather(run, cfg, start_gait(cfg))
+
+
+def _chosen_as_found(out: Path) -> dict:
+    from evogait.gait import gait_to_dict
+
+    chosen = json.loads((out / "adapted.json").read_text())["meta"]["made_by"]["score"]["chosen"]
+    return gait_to_dict(dict((n, g) for n, g, _ in _found(out / "run"))[chosen])
+
+
 def rows(run: Path) -> list[dict]:
     lines = (run / "metrics.jsonl").read_text().splitlines()
     return [{k: v for k, v in json.loads(x).items() if k not in TIMING_KEYS} for x in lines]
@@ -81,19 +98,24 @@ def test_adapt_writes_the_adapted_gait_its_candidates_and_the_run(compensated, b
     assert made["seed"] == 0 and made["generations"] == 2 and made["start_gait"] == "fast"
     assert made["compensate"] is True
     score = made["score"]
-    assert score["trials"] == 2 and {"start", "start_played", "result"} <= set(score)
-    assert all(np.isfinite(score[k]["speed_m_s"]) for k in ("start", "result"))
+    assert score["trials"] == 2 and {"start", "start_played", "adapted"} <= set(score)
+    assert all(np.isfinite(score[k]["speed_m_s"]) for k in ("start", "adapted"))
     got = read_candidates(out / "candidates")
     assert 3 <= len(got.candidates) <= 10 and got.robot == "bioloid-a"
     names = [c.name for c in got.candidates]
     assert names[:3] == ["result", "start", "mean"] and len(set(names)) == len(names)
     tables = {c.gait.to_matrix(256).table.tobytes() for c in got.candidates}
     assert len(tables) == len(got.candidates)  # distinct gaits
-    # The first candidate is the adapted gait; each speed is its descriptor's first value.
-    np.testing.assert_array_equal(got.candidates[0].gait.table, gait.table)
+    # The adapted gait is the candidate of the highest search fitness on new trials of
+    # the search's ranges; each speed is its descriptor's first value.
+    fresh = score["search_trials"]
+    assert list(fresh) == names and all(v is None or np.isfinite(v) for v in fresh.values())
+    chosen = names.index(score["chosen"])
+    assert fresh[score["chosen"]] == max(v for v in fresh.values() if v is not None)
+    np.testing.assert_array_equal(got.candidates[chosen].gait.table, gait.table)
     for c in got.candidates:
         assert c.sim_speed_m_s == c.descriptor[0] and c.sim_speed_sd_m_s >= 0
-    assert got.candidates[0].sim_speed_m_s == score["result"]["speed_m_s"]
+    assert got.candidates[chosen].sim_speed_m_s == score["adapted"]["speed_m_s"]
 
 
 def test_the_compensated_gait_shifts_each_servo_by_its_own_extra_delay(compensated, bot):
@@ -102,11 +124,12 @@ def test_the_compensated_gait_shifts_each_servo_by_its_own_extra_delay(compensat
     want = {str(i): LATENCIES.get(i, 0.024) - smallest for i in range(9, 19)}
     assert made["shifts_s"] == want
     assert made["shifts_s"]["13"] == 0.04 - 0.02 and made["shifts_s"]["14"] == 0.024 - 0.02
-    # The table is the run's best, each column sampled that much earlier.
-    best = load_gait_file(compensated / "run" / "best.json")
+    # The table is the chosen candidate's as the search found it, each column sampled
+    # that much earlier.
+    found = dict((n, g) for n, g, _ in _found(compensated / "run"))[made["score"]["chosen"]]
     shifts = {int(k): v for k, v in want.items()}
     adapted = load_gait_file(compensated / "adapted.json")
-    np.testing.assert_array_equal(adapted.table, shift_columns(best, shifts).table)
+    np.testing.assert_array_equal(adapted.table, shift_columns(found, shifts).table)
 
 
 def test_the_search_meets_the_equalised_robot(compensated, bot):
@@ -134,8 +157,8 @@ def test_without_compensation_the_gait_is_written_as_found(bot, tmp_path):
     init = json.loads((out / "run" / "config.json").read_text())["search"]["init"]
     assert init["gait"] == str((out / "start.json").absolute())
     adapted = json.loads((out / "adapted.json").read_text())
-    best = json.loads((out / "run" / "best.json").read_text())
-    assert adapted["params"] == best["params"] and adapted["period_s"] == best["period_s"]
+    found = _chosen_as_found(out)
+    assert adapted["params"] == found["params"] and adapted["period_s"] == found["period_s"]
     assert set(adapted["meta"]["made_by"]["shifts_s"].values()) == {0.0}
     model = json.loads((out / "run" / "config.json").read_text())["simulation"]["model"]
     assert model["servo"]["joint_latencies_s"][0] == [9, 0.02]
@@ -150,8 +173,7 @@ def test_a_robot_file_without_per_servo_tables_warns_and_adapts(tmp_path, capsys
     warnings = [x for x in err.splitlines() if x.startswith("evogait: warning:")]
     assert len(warnings) == 1 and "no per-servo tables" in warnings[0]
     adapted = json.loads((out / "adapted.json").read_text())
-    best = json.loads((out / "run" / "best.json").read_text())
-    assert adapted["params"] == best["params"]  # nothing to shift
+    assert adapted["params"] == _chosen_as_found(out)["params"]  # nothing to shift
 
 
 def test_a_rerun_after_a_kill_ends_bit_identically(bot, tmp_path):
@@ -246,3 +268,15 @@ def test_bad_input_is_one_line_exit_2_and_changes_nothing(
     assert (busy / "mine.txt").read_text() == "keep me"
     assert not (tmp_path / "new").exists()
     assert sorted(p.name for p in compensated.iterdir()) == before
+
+
+def test_the_adapted_gait_is_the_highest_on_new_trials_the_first_of_equals():
+    from evogait.adapt.finish import choose_adapted
+    from evogait.adapt.results import TrialScore
+
+    def of(fitness):  # noqa: ANN001, ANN202
+        return TrialScore(fitness, 0.1, 0.0, (0.1, 0.0, 0.0), 0.0)
+
+    assert choose_adapted([of(0.05), of(0.11), of(0.09)]) == 1
+    assert choose_adapted([of(None), of(0.02), of(0.02)]) == 1  # not finite: never
+    assert choose_adapted([of(-0.3), of(None)]) == 0

@@ -2,9 +2,12 @@
 
 ``finish_job`` continues (or starts) a job's search from the manifest's run config, then
 scores its candidates on the residual trials of the robot as it is
-(``results.residual_trials``) and writes the candidate set and, last, ``adapted.json``
-(its presence marks the job done: a rerun passes over it). A job without a search (a
-turn of a steering set: no fitness scores one) writes its start gait, compensated.
+(``results.residual_trials``: the candidate set's simulated speeds) and on new trials of
+the search's own ranges (``results.search_trials``), hands on the candidate of the
+highest search fitness there (``choose_adapted``), and writes the candidate set and,
+last, ``adapted.json`` (its presence marks the job done: a rerun passes over it). A job
+without a search (a turn of a steering set: no fitness scores one) writes its start
+gait, compensated.
 ``write_set`` puts the six adapted gaits of a set into ``OUT/set/``.
 """
 
@@ -134,19 +137,43 @@ def finish_job(
         gaits + ([template] if raw_start else []), rf, cfg, int(s["candidate_trials"]), workers
     )
     at = names.index("start") if "start" in names else 0  # a start never beaten is the result
+    num = int(s["candidate_trials"])
+    fresh = results.search_trials([g for _, g, _ in found], cfg, num, workers)
+    pick = choose_adapted(fresh)
     score = {
         "trials": int(s["candidate_trials"]),
         "ranges": "residual (adapt.ranges.residual_ranges of the identified robot)",
         "start": (scores[-1] if raw_start else scores[at]).as_dict(),
         "start_played": scores[at].as_dict(),
-        "result": scores[0].as_dict(),
+        "adapted": scores[pick].as_dict(),
+        "chosen": names[pick],
+        "chosen_by": CHOSEN_BY,
+        "search_trials": {n: f.fitness for n, f in zip(names, fresh, strict=True)},
     }
-    provenance = made_by(doc, job, rf, plays[0][1], score)
+    provenance = made_by(doc, job, rf, plays[pick][1], score)
     as_played = [(n, g, meta) for (n, _, meta), g in zip(found, gaits, strict=True)]
     entries = results.candidates_of(as_played, scores[: len(found)], [sh for _, sh in plays])
     write_candidates(folder / CANDIDATES, entries, rf.robot, provenance, force=True)
-    save_gait(gaits[0], adapted, name=name, meta={"made_by": provenance})
+    save_gait(gaits[pick], adapted, name=name, meta={"made_by": provenance})
     return _summary(job, adapted)
+
+
+CHOSEN_BY = (
+    "the search's fitness on new trials of the search's own ranges (adapt.results."
+    "search_trials), the highest"
+)
+
+
+def choose_adapted(fresh: list) -> int:  # noqa: ANN001 - TrialScores
+    """The candidate the adaptation hands on: the highest of the search's fitness on new
+    trials of its own ranges (the first of equals; one that is not finite never).
+
+    The run's best is the best of a generation's K shared trials over every generation,
+    so its fitness is the luckiest draw of many (on a synthetic robot its new-trial
+    fitness was 0.066 against 0.111 for CMA-ES's mean, and it fell in 5 of 30 trials on
+    the true robot where the mean fell in 1)."""
+    values = [-float("inf") if f.fitness is None else f.fitness for f in fresh]
+    return max(range(len(values)), key=lambda i: (values[i], -i))
 
 
 def write_set(out: Path, doc: dict, done: list[dict]) -> Path:
@@ -172,4 +199,13 @@ def write_set(out: Path, doc: dict, done: list[dict]) -> Path:
     return write_tree_atomic(set_dir, files, force=True)
 
 
-__all__ = ["ADAPTED", "CANDIDATES", "SET_DIR", "SET_FILE", "finish_job", "made_by", "write_set"]
+__all__ = [
+    "ADAPTED",
+    "CANDIDATES",
+    "SET_DIR",
+    "SET_FILE",
+    "choose_adapted",
+    "finish_job",
+    "made_by",
+    "write_set",
+]

@@ -34,6 +34,8 @@ from evogait.robot.file import RobotFile
 CHECK_STAGE = 1000
 """Stage of the variant key (seed, CHECK_STAGE, 0) of the candidates' residual trials:
 above any run's stages, so they are drawn apart from the search's own trials."""
+VALIDATION_STAGE = 1001
+"""Stage of the variant key of the candidates' new trials of the search's own ranges."""
 MAX_CANDIDATES = 10
 """Most candidates offered for the trials on the robot."""
 
@@ -68,6 +70,22 @@ def _mean(values: list[float | None]) -> float:
     return float(np.mean(got)) if got else 0.0
 
 
+def _scenario(cfg: RunConfig, overrides: Any):  # noqa: ANN202 - a Scenario
+    """The run's scenario (mass, rollout time, servo) on the robot of ``overrides``."""
+    from evogait.sim.scenario import Scenario
+
+    sim_cfg = cfg.simulation
+    return Scenario.for_robot(
+        cfg.stages[0].mass_kg,
+        robot=sim_cfg.robot,
+        moving_speed=sim_cfg.moving_speed,
+        sim_dt=sim_cfg.sim_dt,
+        servo=sim_cfg.servo,
+        model=overrides,
+        duration_s=sim_cfg.duration_s,
+    )
+
+
 def residual_trials(
     gaits: Sequence[Gait],
     robot_file: RobotFile,
@@ -87,24 +105,36 @@ def residual_trials(
     Returns:
       One TrialScore per gait, in order.
     """
-    from evogait.robust.aggregate import aggregate_fitness
     from evogait.robust.sampler import variants
-    from evogait.score import score_batch
-    from evogait.sim.rollout import Simulator
-    from evogait.sim.scenario import Scenario
 
-    sim_cfg = cfg.simulation
-    scenario = Scenario.for_robot(
-        cfg.stages[0].mass_kg,
-        robot=robot_file.robot,
-        moving_speed=sim_cfg.moving_speed,
-        sim_dt=sim_cfg.sim_dt,
-        servo=sim_cfg.servo,
-        model=robot_file.model.overrides,
-        duration_s=sim_cfg.duration_s,
-    )
+    scenario = _scenario(cfg, robot_file.model.overrides)
     robot = scenario.robot
     robots = variants((cfg.seed, CHECK_STAGE, 0), num_trials, residual_ranges(robot), robot)
+    return _scores(gaits, scenario, robots, cfg, workers)
+
+
+def search_trials(
+    gaits: Sequence[Gait], cfg: RunConfig, num_trials: int, workers: int = 2
+) -> list[TrialScore]:
+    """Score ``gaits`` (as the search found them) on ``num_trials`` new trials of the
+    search's own robot and ranges (``[randomise]``: around the identified values), key
+    (seed, VALIDATION_STAGE, 0): the search's fitness, on trials none of its members met."""
+    from evogait.robust.sampler import variants
+
+    scenario = _scenario(cfg, cfg.simulation.model.overrides)
+    key = (cfg.seed, VALIDATION_STAGE, 0)
+    robots = variants(key, num_trials, cfg.randomise, scenario.robot)
+    return _scores(gaits, scenario, robots, cfg, workers)
+
+
+def _scores(
+    gaits: Sequence[Gait], scenario: Any, robots: list, cfg: RunConfig, workers: int
+) -> list[TrialScore]:
+    """Each gait's TrialScore over the rollouts of ``robots`` (variants of ``scenario``)."""
+    from evogait.robust.aggregate import aggregate_fitness
+    from evogait.score import score_batch
+    from evogait.sim.rollout import Simulator
+
     gaits = list(gaits)
     with Simulator(workers) as sim:
         trajs = sim.run_variants(gaits, scenario, robots)

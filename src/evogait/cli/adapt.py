@@ -206,9 +206,11 @@ def _done_line(job: dict) -> str:
             f"{100 * d['speed_sd_m_s']:.1f} cm/s, fell {d['fall_rate']:.0%}"
         )
 
+    # (an adaptation written before the choice on new trials handed on its result)
+    chosen, adapted = score.get("chosen", "result"), score.get("adapted", score.get("result"))
     return (
         f"{what}: {job['generations']} generations; on {score['trials']} residual trials "
-        f"start {of(score['start'])}; adapted {of(score['result'])} -> {job['adapted']}"
+        f"start {of(score['start'])}; adapted ({chosen}) {of(adapted)} -> {job['adapted']}"
     )
 
 
