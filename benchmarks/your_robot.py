@@ -191,9 +191,11 @@ def adapt(robot_file: Path, truth, out: Path, r: int, args) -> Path:  # noqa: AN
         *args.adapt_args.split(),
     ]  # fmt: skip
     log("adapt: " + " ".join(cmd[2:]))
+    wall = out / "adapt_wall_s.txt"  # a resumed adaptation's wall: the sum of its parts
+    before = float(wall.read_text()) if wall.exists() else 0.0
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True)
-    (out / "adapt_wall_s.txt").write_text(f"{time.perf_counter() - t0:.1f}\n")
+    wall.write_text(f"{before + time.perf_counter() - t0:.1f}\n")
     return folder
 
 
