@@ -39,7 +39,7 @@ best candidate's, and where the stop rule stopped.
 Every stage writes into OUT/robot_<r>/ and is skipped when its result is there (a rerun
 goes on where the last stopped). Run:
   python benchmarks/your_robot.py --out runs/your_robot [--robots 0,1,2,3,4]
-      [--generations 36] [--trials 100] [--duration 20] [--workers 2] [--plot FILE.png]
+      [--generations 72] [--trials 100] [--duration 20] [--workers 2] [--plot FILE.png]
 """
 
 from __future__ import annotations
@@ -403,7 +403,7 @@ def table(results: list[dict]) -> str:
 
 def plot(results: list[dict], path: Path) -> Path:
     """Per robot, each gait's median speed (bar) and p10 (tick), the bar's 1.3x the stock
-    walk's median marked."""
+    walk's median marked, and above a bar its survival below 95 % and a failed walk check."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -422,14 +422,23 @@ def plot(results: list[dict], path: Path) -> Path:
             p10.append(100 * row["speed_p10_m_s"])
         ax.bar(xs, med, width * 0.95, color=colours[k % len(colours)], label=name)
         ax.plot(xs, p10, "_", color="black", markersize=9, markeredgewidth=2)
+        for x, m, res in zip(xs, med, results, strict=True):  # what the bar also asks
+            row = next(r for r in res["rows"] if r["gait"] == name)
+            marks = [] if row["walk_nominal"] else ["walk x"]
+            if row["survived"] < 0.95 * row["trials"]:
+                marks.append(f"{100 * row['survived'] / row['trials']:.0f}%")
+            if marks:
+                ax.text(x, max(m, 0) + 0.3, "\n".join(marks), ha="center", va="bottom",
+                        fontsize=6.5, color="#b00020")  # fmt: skip
     for i, res in enumerate(results):
         stock = next(x for x in res["rows"] if x["gait"] == "stock")
         ax.hlines(130 * stock["speed_median_m_s"], i - 0.45, i + 0.45, colors="#d9822b",
                   linestyles="dashed", linewidth=1)  # fmt: skip
     ax.set_xticks(range(len(results)), [f"robot {r['robot']}" for r in results])
     ax.set_ylabel("forward speed, cm/s")
-    ax.set_title("100 trials on each robot: median (bar), 10th percentile (tick); "
-                 "dashed: 1.3x the stock walk", fontsize=10)  # fmt: skip
+    ax.set_title("100 trials on each robot: median (bar), 10th percentile (tick); dashed: "
+                 "1.3x the stock walk\nin red above a bar: survival below 95 %, the walk "
+                 "check failed (walk x)", fontsize=9)  # fmt: skip
     ax.legend(fontsize=8, ncol=6, loc="upper center", bbox_to_anchor=(0.5, -0.1))
     ax.axhline(0, color="black", linewidth=0.6)
     fig.tight_layout()
@@ -442,7 +451,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True)
     ap.add_argument("--robots", default="0,1,2,3,4")
-    ap.add_argument("--generations", type=int, default=36)
+    ap.add_argument("--generations", type=int, default=72)
     ap.add_argument("--trials", type=int, default=100)
     ap.add_argument("--true-trials", type=int, default=10)
     ap.add_argument("--duration", type=float, default=20.0)
