@@ -120,7 +120,7 @@ def identify(recs, truth, out: Path, r: int, args) -> tuple[Path, dict]:  # noqa
         return path, json.loads(info.read_text())
     t0 = time.perf_counter()
     budget = {} if args.identify_evals is None else {
-        "max_evals": args.identify_evals, "lm_iterations": 2, "joint_iterations": 1
+        "max_evals": args.identify_evals, "lm_iterations": 1, "joint_iterations": 1
     }  # fmt: skip
     fit = identify_per_servo(recs, seed=r, num_threads=args.workers, progress_fn=None, **budget)
     wall = time.perf_counter() - t0

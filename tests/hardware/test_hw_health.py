@@ -112,7 +112,10 @@ def test_an_overload_on_any_servo_ends_play_within_the_interval(
     _assert_alarm_ended_the_run(state, servo_id, onset, code, err)
 
 
-@pytest.mark.parametrize("servo_id", IDS)
+# Every servo is read in every interval of a drive (the test above), so an alarm on any
+# of them is seen; these are the first servo (read in the fade-in), the second, a middle
+# one and the last (each ended in the entry), as play is checked for all 18 above.
+@pytest.mark.parametrize("servo_id", (1, 2, 10, 18))
 def test_an_overload_on_any_servo_ends_a_drive_within_the_interval(tmp_path, capsys, servo_id):
     # forward's entry (syncs 2-14) or fade_in (15-42); servo 1 in the fade_in, after the
     # old one-servo-per-piece check read it (the end of the entry)
