@@ -122,7 +122,8 @@ def _command(gait, robot_path, set_spec, mass, minutes, generations, seed, compe
     type=Number(int, 1, 1000),
     default=20,
     show_default=True,
-    help="Residual trials every candidate is scored on (M) for its simulated speed.",
+    help="Trials every candidate is scored on (M): residual ones for its simulated speed, "
+    "new ones of the search's ranges for the choice of the adapted gait.",
 )
 @workers_option
 def adapt(
@@ -134,8 +135,10 @@ def adapt(
     A short CMA-ES search from GAIT on the robot of --robot, every member scored on
     trials drawn around the identified values (their uncertainty), over what the stand
     does not see (the torso's centre of mass) and what no calibration fixes (floor,
-    battery, start pose); writes OUT/adapted.json, the
-    candidates for trials on the robot (OUT/candidates/) and the run (OUT/run/).
+    battery, start pose); the adapted gait is the candidate (the search's best, its
+    start, CMA-ES's mean, the last generations' members) of the highest fitness on new
+    trials drawn as the search's were. Writes OUT/adapted.json, the candidates for
+    trials on the robot (OUT/candidates/) and the run (OUT/run/).
     Rerunning the same command after a kill continues it.
     """
     from evogait.adapt.session import AdaptSettings
