@@ -133,15 +133,15 @@ def finish_job(
     names = [n for n, _, _ in found]
     gaits = [g for g, _ in plays]
     raw_start = on and any(plays[0][1].values())  # the start as given differs from played
+    num = int(s["candidate_trials"])
     scores = results.residual_trials(
-        gaits + ([template] if raw_start else []), rf, cfg, int(s["candidate_trials"]), workers
+        gaits + ([template] if raw_start else []), rf, cfg, num, workers
     )
     at = names.index("start") if "start" in names else 0  # a start never beaten is the result
-    num = int(s["candidate_trials"])
     fresh = results.search_trials([g for _, g, _ in found], cfg, num, workers)
     pick = choose_adapted(fresh)
     score = {
-        "trials": int(s["candidate_trials"]),
+        "trials": num,
         "ranges": "residual (adapt.ranges.residual_ranges of the identified robot)",
         "start": (scores[-1] if raw_start else scores[at]).as_dict(),
         "start_played": scores[at].as_dict(),
